@@ -28,6 +28,16 @@ when the apogee lies 90° from the target's line of nodes, i.e. for a transfer n
 ``single_apogee_burn`` (for comparison): one combined burn at apogee from v_a to the circular
 speed through the full plane angle, ΔV = √(v_a² + v_c² − 2 v_a v_c cos θ) (Vallado Eq. 6-24).
 
+Why the paper's timing cannot come from the planes alone. Both default and single-burn models
+cost a function f(θ) of the plane angle only, increasing in θ. With cos θ = cos i₁ cos i₂ +
+sin i₁ sin i₂ cos ΔΩ (spherical law of cosines; Vallado 4th ed. Eq. 6-23), ΔΩ the node
+difference, a higher target i₂ is cheaper than the reference i_ref exactly when
+cos ΔΩ > cot i₁ (cos i_ref − cos i₂) / (sin i₂ − sin i_ref) (``favourable_half_width_rad``):
+for i₁ = 17.72° that is |ΔΩ| < 87–89°, a favourable season of ≈ 5.8 months centred where the
+node is at the target, and the largest penalty where ΔΩ = 180° (``node_rotation_rad``). The
+paper's 2.3–3.5-month periods and its May–June maximum need a cost that also depends on where
+the burns can be made (``apogee_then_gso_correction`` is one such), not on θ alone.
+
 Propellant (issue #4): m_p(ΔV) = m₀ (1 − exp(−ΔV / (I_sp g₀))) (Tsiolkovsky), and the
 penalty of a target is m_p(ΔV_ref + ΔV_pen) − m_p(ΔV_ref) — not the rocket equation applied to
 the penalty alone.
@@ -108,6 +118,23 @@ def amf_dv_m_s(
     dv1 = 2.0 * (h / r_x) * np.sin(0.5 * theta)
     dv2 = v_c - v_a
     return dv1 + dv2
+
+
+def node_rotation_rad(raan_to_rad, node_target_rad: float) -> np.ndarray:
+    """|ΔΩ| between the transfer node and the target node, wrapped to [0, π]."""
+    d = np.mod(np.asarray(raan_to_rad, float) - node_target_rad, 2.0 * np.pi)
+    return np.minimum(d, 2.0 * np.pi - d)
+
+
+def favourable_half_width_rad(i_to_rad: float, i_target_rad: float, i_ref_rad: float) -> float:
+    """For any ΔV = f(θ) with f increasing: the target is cheaper than the reference exactly
+    when |ΔΩ| < this (module docstring). π when always cheaper, 0 when never."""
+    if i_target_rad == i_ref_rad:
+        return 0.0
+    c = (np.cos(i_ref_rad) - np.cos(i_target_rad)) / (
+        np.tan(i_to_rad) * (np.sin(i_target_rad) - np.sin(i_ref_rad))
+    )
+    return float(np.arccos(np.clip(c, -1.0, 1.0)))
 
 
 def propellant_kg(dv_m_s, m0_kg: float, isp_s: float) -> np.ndarray:

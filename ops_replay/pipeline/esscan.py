@@ -37,6 +37,8 @@ from ..core.inclination import (
     INCLINATION_MODELS,
     amf_dv_m_s,
     cyclic_runs,
+    favourable_half_width_rad,
+    node_rotation_rad,
     propellant_kg,
     propellant_penalty_kg,
 )
@@ -59,6 +61,7 @@ from . import study_executor
 DEG = math.pi / 180.0
 NS = 1_000_000_000
 DAY_NS = 86_400 * NS
+EPOCH = datetime(1970, 1, 1, tzinfo=UTC)
 _DAYS_PER_PROGRESS_STEP = 30
 
 
@@ -494,15 +497,18 @@ def amf_readings(sc: KalpanaScenario, orbit: lw.TransferOrbit, t_inj_ns: int) ->
 def inclination_penalties(
     sc: KalpanaScenario, orbit: lw.TransferOrbit, window: WindowTable
 ) -> InclinationPenalty:
-    """Per launch date at the window mid-time (paper, Higher inclination targeting in GSO)."""
+    """Per launch date at the window mid-time (paper, Higher inclination targeting in GSO), for
+    the scenario's model and, for comparison, every other model of ``core.inclination``."""
     inc = sc.inclination
     has = window.has_window
     mid = np.where(has, (window.open_utc_ns + window.close_utc_ns) // 2, -1)
     raan = np.full(len(mid), np.nan)
     if has.any():
         raan[has] = orbit.raan_rad(mid[has])
+    targets = np.array(inc.target_inclinations_deg)
+    craft = sc.spacecraft
 
-    def dv(i_deg: float) -> np.ndarray:
+    def dv(i_deg: float, model: str) -> np.ndarray:
         out = np.full(len(mid), np.nan)
         out[has] = amf_dv_m_s(
             orbit.a_m,
@@ -513,15 +519,19 @@ def inclination_penalties(
             i_deg * DEG,
             inc.target_node_deg * DEG,
             orbit.mu_m3_s2,
-            inc.model,
+            model,
         )
         return out
 
-    ref = dv(inc.reference_inclination_deg)
-    targets = np.array(inc.target_inclinations_deg)
-    pen = np.array([dv(i) - ref for i in targets])
-    craft = sc.spacecraft
-    prop = np.array([propellant_penalty_kg(ref, p, craft.mass_kg, craft.lam_isp_s) for p in pen])
+    refs, pens, props = {}, {}, {}
+    for model in INCLINATION_MODELS:
+        ref = dv(inc.reference_inclination_deg, model)
+        pen = np.array([dv(i, model) - ref for i in targets])
+        refs[model], pens[model] = ref, pen
+        props[model] = np.array(
+            [propellant_penalty_kg(ref, p, craft.mass_kg, craft.lam_isp_s) for p in pen]
+        )
+    pen, prop = pens[inc.model], props[inc.model]
     favourable = [cyclic_runs(np.nan_to_num(p, nan=1.0) < 0.0) for p in pen]
     ext = np.array(inc.life_extension_months)
     net = ext - np.nanmax(prop, axis=1) / inc.station_keeping_kg_per_month
@@ -533,12 +543,15 @@ def inclination_penalties(
         reference_inclination_rad=inc.reference_inclination_deg * DEG,
         target_node_rad=inc.target_node_deg * DEG,
         target_inclinations_rad=targets * DEG,
-        dv_reference_m_s=ref,
+        dv_reference_m_s=refs[inc.model],
         dv_penalty_m_s=pen,
         prop_penalty_kg=prop,
         favourable=favourable,
         life_extension_months=ext,
         net_life_extension_months=net,
+        node_rotation_rad=node_rotation_rad(raan, inc.target_node_deg * DEG),
+        model_dv_penalty_m_s=pens,
+        model_prop_penalty_kg=props,
     )
 
 
@@ -584,6 +597,195 @@ def _window_rows(table: WindowTable, dates: list[str]) -> list[dict[str, Any]]:
     return rows
 
 
+def _cyclic_day_offset(a_ns: int, b_ns: int) -> float:
+    """a − b in days, wrapped to (−182.6, 182.6] (the favourable periods wrap the year)."""
+    d = (a_ns - b_ns) / DAY_NS
+    return (d + 182.625) % 365.25 - 182.625
+
+
+def _model_rows(inc: InclinationPenalty, model: str) -> list[dict[str, Any]]:
+    """Maxima, their dates and the favourable periods of one model, per target."""
+    pens, props = inc.model_dv_penalty_m_s[model], inc.model_prop_penalty_kg[model]
+    rows = []
+    for k, i_rad in enumerate(inc.target_inclinations_rad):
+        pen = pens[k]
+        j = int(np.nanargmax(pen))
+        runs = cyclic_runs(np.nan_to_num(pen, nan=1.0) < 0.0)
+        n_fav = int(np.sum(np.nan_to_num(pen, nan=1.0) < 0.0))
+        rows.append(
+            {
+                "target_inc_deg": round(math.degrees(i_rad), 3),
+                "max_dv_penalty_m_s": _f(pen[j], 2),
+                "max_at": _date(inc.day_utc_ns[j]),
+                "node_rotation_at_max_deg": _f(math.degrees(inc.node_rotation_rad[j]), 1),
+                "dv_penalty_per_deg_m_s": _f(
+                    pen[j] / math.degrees(i_rad - inc.reference_inclination_rad), 2
+                ),
+                "max_prop_penalty_kg": _f(np.nanmax(props[k]), 3),
+                "favourable_periods": [
+                    [_date(inc.day_utc_ns[a]), _date(inc.day_utc_ns[b])] for a, b in runs
+                ],
+                "favourable_days": n_fav,
+            }
+        )
+    return rows
+
+
+def _published_rows(
+    inc: InclinationPenalty, spec: Any, models: dict[str, list[dict[str, Any]]]
+) -> list[dict[str, Any]]:
+    """The paper's figures (``spec.published``) against every model's, with the scenario's
+    tolerances."""
+    pub = spec.published
+    year = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(seconds=int(inc.day_utc_ns[0]) // NS)
+    out: list[dict[str, Any]] = []
+
+    def row(target: float, figure: str, paper: Any, tol: str, values: dict, holds: dict) -> None:
+        out.append(
+            {
+                "target_inc_deg": target,
+                "figure": figure,
+                "paper": paper,
+                "tolerance": tol,
+                "computed": values,
+                "holds": holds,
+            }
+        )
+
+    for k, i_rad in enumerate(inc.target_inclinations_rad):
+        t = round(math.degrees(i_rad), 3)
+        dv_p, kg_p = pub.max_dv_penalty_m_s[k], pub.max_prop_penalty_kg[k]
+        got = {m: r[k] for m, r in models.items()}
+        row(
+            t,
+            "max_dv_penalty_m_s",
+            dv_p,
+            f"±{pub.dv_tolerance_fraction:.0%}",
+            {m: g["max_dv_penalty_m_s"] for m, g in got.items()},
+            {
+                m: abs(g["max_dv_penalty_m_s"] - dv_p) <= pub.dv_tolerance_fraction * dv_p
+                for m, g in got.items()
+            },
+        )
+        row(
+            t,
+            "max_prop_penalty_kg",
+            kg_p,
+            f"±{pub.prop_tolerance_kg} kg",
+            {m: g["max_prop_penalty_kg"] for m, g in got.items()},
+            {
+                m: abs(g["max_prop_penalty_kg"] - kg_p) <= pub.prop_tolerance_kg
+                for m, g in got.items()
+            },
+        )
+        row(
+            t,
+            "max_at_month",
+            pub.peak_months,
+            "one of the paper's months",
+            {m: g["max_at"] for m, g in got.items()},
+            {m: int(g["max_at"][5:7]) in pub.peak_months for m, g in got.items()},
+        )
+        for end, paper_md in zip(("start", "end"), pub.favourable_periods[k], strict=True):
+            paper_ns = (
+                int(
+                    (datetime(year.year, int(paper_md[:2]), int(paper_md[3:]), tzinfo=UTC) - EPOCH)
+                    / timedelta(microseconds=1)
+                )
+                * 1000
+            )
+            values, holds = {}, {}
+            for m, g in got.items():
+                runs = g["favourable_periods"]
+                if len(runs) != 1:
+                    values[m], holds[m] = runs, False
+                    continue
+                day = runs[0][0 if end == "start" else 1]
+                values[m] = day
+                d_ns = (
+                    int(
+                        (datetime.fromisoformat(day).replace(tzinfo=UTC) - EPOCH)
+                        / timedelta(microseconds=1)
+                    )
+                    * 1000
+                )
+                holds[m] = abs(_cyclic_day_offset(d_ns, paper_ns)) <= pub.favourable_tolerance_days
+            row(
+                t,
+                f"favourable_{end}",
+                paper_md,
+                f"±{pub.favourable_tolerance_days:g} days; one period",
+                values,
+                holds,
+            )
+        if abs(t - pub.net_life_extension_target_deg) < 1e-9:
+            ext = float(inc.life_extension_months[k])
+            values = {
+                m: _f(ext - g["max_prop_penalty_kg"] / spec.station_keeping_kg_per_month, 2)
+                for m, g in got.items()
+            }
+            row(
+                t,
+                "net_life_extension_months",
+                pub.net_life_extension_months,
+                f"±{pub.net_life_tolerance_months} months",
+                values,
+                {
+                    m: abs(v - pub.net_life_extension_months) <= pub.net_life_tolerance_months
+                    for m, v in values.items()
+                },
+            )
+    return out
+
+
+def _inclination_summary(
+    products: EsscanProducts, orbit: lw.TransferOrbit, sc: KalpanaScenario
+) -> dict[str, Any]:
+    inc = products.inclination
+    models = {m: _model_rows(inc, m) for m in INCLINATION_MODELS}
+    targets = []
+    for k, row in enumerate(models[inc.model]):
+        i_rad = float(inc.target_inclinations_rad[k])
+        targets.append(
+            row
+            | {
+                "life_extension_months": float(inc.life_extension_months[k]),
+                "net_life_extension_months": _f(inc.net_life_extension_months[k], 2),
+                "plane_angle_only_favourable_half_width_deg": _f(
+                    math.degrees(
+                        favourable_half_width_rad(orbit.i_rad, i_rad, inc.reference_inclination_rad)
+                    ),
+                    2,
+                ),
+            }
+        )
+    rot = np.nan_to_num(inc.node_rotation_rad, nan=-1.0)
+    dates = [_date(d) for d in inc.day_utc_ns]
+    node = {
+        "target_node_deg": _f(math.degrees(inc.target_node_rad), 3),
+        "max_node_rotation_at": dates[int(np.argmax(rot))],
+        "min_node_rotation_at": dates[int(np.argmin(np.where(rot < 0, 9.0, rot)))],
+        "raan_at_window_mid_deg": {
+            d: _f(math.degrees(r), 2)
+            for d, r in zip(dates, inc.raan_rad, strict=True)
+            if d[5:] in ("03-21", "06-21", "09-21", "12-21")
+        },
+    }
+    out: dict[str, Any] = {
+        "model": inc.model,
+        "targets": targets,
+        "model_comparison": {m: rows for m, rows in models.items()},
+        "node_geometry": node,
+    }
+    pub = sc.inclination.published
+    if pub is not None:
+        out["published"] = {
+            "source": pub.source,
+            "rows": _published_rows(inc, sc.inclination, models),
+        }
+    return out
+
+
 def summarise(products: EsscanProducts, orbit: lw.TransferOrbit, sc: KalpanaScenario) -> dict:
     seasons = ["03-21", "06-21", "09-21", "12-21"]
     cases = []
@@ -621,59 +823,7 @@ def summarise(products: EsscanProducts, orbit: lw.TransferOrbit, sc: KalpanaScen
                 "t_ref_min": _f(a.t_ref_s / 60, 2),
             }
         )
-    inc = products.inclination
-    incl = []
-    for k, i_rad in enumerate(inc.target_inclinations_rad):
-        pen = inc.dv_penalty_m_s[k]
-        j = int(np.nanargmax(pen))
-        incl.append(
-            {
-                "target_inc_deg": round(math.degrees(i_rad), 3),
-                "max_dv_penalty_m_s": _f(np.nanmax(pen), 2),
-                "max_at": _date(inc.day_utc_ns[j]),
-                "max_prop_penalty_kg": _f(np.nanmax(inc.prop_penalty_kg[k]), 3),
-                "favourable_periods": [
-                    [_date(inc.day_utc_ns[a]), _date(inc.day_utc_ns[b])]
-                    for a, b in inc.favourable[k]
-                ],
-                "life_extension_months": float(inc.life_extension_months[k]),
-                "net_life_extension_months": _f(inc.net_life_extension_months[k], 2),
-            }
-        )
-    comparison = {}
-    has = np.isfinite(inc.raan_rad)
-    for model in INCLINATION_MODELS:
-
-        def dv(i_rad: float, model: str = model) -> np.ndarray:
-            return amf_dv_m_s(
-                orbit.a_m,
-                orbit.e,
-                orbit.argp_rad,
-                orbit.i_rad,
-                inc.raan_rad[has],
-                i_rad,
-                inc.target_node_rad,
-                orbit.mu_m3_s2,
-                model,
-            )
-
-        ref = dv(inc.reference_inclination_rad)
-        rows = []
-        for i_rad in inc.target_inclinations_rad:
-            pen = dv(i_rad) - ref
-            j = int(np.argmax(pen))
-            rows.append(
-                {
-                    "target_inc_deg": round(math.degrees(i_rad), 3),
-                    "max_dv_penalty_m_s": _f(pen[j], 2),
-                    "max_at": _date(inc.day_utc_ns[has][j]),
-                    "favourable_periods": [
-                        [_date(inc.day_utc_ns[has][a]), _date(inc.day_utc_ns[has][b])]
-                        for a, b in cyclic_runs(pen < 0.0)
-                    ],
-                }
-            )
-        comparison[model] = rows
+    incl = _inclination_summary(products, orbit, sc)
     return {
         "scenario": products.info.scenario_name,
         "scenario_sha256": products.info.scenario_hash,
@@ -701,7 +851,7 @@ def summarise(products: EsscanProducts, orbit: lw.TransferOrbit, sc: KalpanaScen
             {"name": t.name, "text": t.text, "seasons": _window_rows(t, seasons)}
             for t in products.alternatives
         ],
-        "inclination": {"model": inc.model, "targets": incl, "model_comparison": comparison},
+        "inclination": incl,
     }
 
 

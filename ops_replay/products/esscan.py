@@ -145,6 +145,10 @@ class InclinationPenalty:
     favourable: list[list[tuple[int, int]]]  # per target: cyclic runs of day indices
     life_extension_months: np.ndarray  # (T,) the paper's Table 2 (input)
     net_life_extension_months: np.ndarray  # (T,) extension − max propellant penalty / rate
+    node_rotation_rad: np.ndarray  # (D,) |Ω_TO − target node| wrapped to [0, π]
+    # every model of core.inclination (the active one included): name → (T, D) ΔV / propellant
+    model_dv_penalty_m_s: dict[str, np.ndarray] = field(default_factory=dict)
+    model_prop_penalty_kg: dict[str, np.ndarray] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)

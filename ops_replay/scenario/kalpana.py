@@ -276,6 +276,37 @@ class AmfSpec(_Model):
     es_roll_linear_deg: Positive
 
 
+MonthDay = Annotated[
+    str,
+    Field(
+        strict=True,
+        pattern=r"^(0[1-9]|1[0-2])-(0[1-9]|[12]\d|3[01])$",
+        description='a month and day like "04-15"',
+    ),
+]
+
+
+class PublishedPenaltySpec(_Model):
+    """The paper's inclination-targeting figures, one entry per target inclination, for the
+    paper-versus-computed comparison in summary.json (reference data, not model inputs)."""
+
+    source: str
+    max_dv_penalty_m_s: Annotated[list[Positive], Field(min_length=1)]
+    max_prop_penalty_kg: Annotated[list[Positive], Field(min_length=1)]
+    peak_months: Annotated[list[Annotated[int, Field(ge=1, le=12)]], Field(min_length=1)]
+    favourable_periods: Annotated[
+        list[Annotated[list[MonthDay], Field(min_length=2, max_length=2)]],
+        Field(min_length=1, description='a list of ["MM-DD", "MM-DD"] pairs'),
+    ]
+    net_life_extension_target_deg: Annotated[Number, Field(ge=0, le=5)]
+    net_life_extension_months: Number
+    # the tolerances the comparison applies (issue #4's acceptance)
+    dv_tolerance_fraction: Annotated[Number, Field(gt=0, lt=1)]
+    prop_tolerance_kg: Positive
+    favourable_tolerance_days: Positive
+    net_life_tolerance_months: Positive
+
+
 class InclinationSpec(_Model):
     reference_inclination_deg: Annotated[Number, Field(ge=0, le=5)]
     target_inclinations_deg: Annotated[
@@ -285,14 +316,33 @@ class InclinationSpec(_Model):
     life_extension_months: Annotated[list[Annotated[Number, Field(ge=0)]], Field(min_length=1)]
     station_keeping_kg_per_month: Positive
     model: Literal["crossing_then_circularise", "apogee_then_gso_correction", "single_apogee_burn"]
+    published: PublishedPenaltySpec | None = None
 
     @model_validator(mode="after")
     def _same_length(self) -> Self:
-        if len(self.life_extension_months) != len(self.target_inclinations_deg):
+        n = len(self.target_inclinations_deg)
+        lists: dict[tuple[str, ...], list] = {
+            ("life_extension_months",): self.life_extension_months
+        }
+        if self.published is not None:
+            pub = self.published
+            lists |= {
+                ("published", "max_dv_penalty_m_s"): pub.max_dv_penalty_m_s,
+                ("published", "max_prop_penalty_kg"): pub.max_prop_penalty_kg,
+                ("published", "favourable_periods"): pub.favourable_periods,
+            }
+        for at, values in lists.items():
+            if len(values) != n:
+                raise _expected(f"{n} values, one per target inclination", *at, got=values)
+        if self.published is not None and not any(
+            abs(t - self.published.net_life_extension_target_deg) < 1e-9
+            for t in self.target_inclinations_deg
+        ):
             raise _expected(
-                f"{len(self.target_inclinations_deg)} values, one per target inclination",
-                "life_extension_months",
-                got=self.life_extension_months,
+                "one of target_inclinations_deg",
+                "published",
+                "net_life_extension_target_deg",
+                got=self.published.net_life_extension_target_deg,
             )
         return self
 

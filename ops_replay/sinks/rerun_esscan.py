@@ -32,10 +32,14 @@ Entity paths (tests rely on them)::
     /year/eclipse_min/{open,close}       Scalars
     /year/es_start_min/{open,close}      Scalars
     /year/dv_penalty_m_s/{inc}           Scalars per target inclination (e.g. "0_5")
+    /year/dv_penalty_m_s/paper_favourable_{inc}  Scalars at 0 on the paper's favourable days
     /year/prop_penalty_kg/{inc}          Scalars
+    /year/dv_penalty_by_model/{model}/{inc}  Scalars: every inclination model, for comparison
+    /year/node_rotation_deg              Scalars: |Ω_TO − target node| at the window mid-time
     /year/picture                        static Image: ES start over day (x) × injection (y)
     /year/es_start_min_grid              static DepthImage of the same values (minutes, NaN: none)
-    /notes                               static TextLog: shadow model, assumptions
+    /notes                               static TextLog: shadow model, assumptions, and
+                                         the paper's inclination figures against the model's
 """
 
 from __future__ import annotations
@@ -357,6 +361,7 @@ def _log_year(rec: rr.RecordingStream, p: EsscanProducts) -> None:
             f"propellant penalty {np.degrees(i_rad):.1f}° (kg)",
             color,
         )
+    _log_inclination_evidence(rec, p, idx)
     rec.log("/year/picture", rr.Image(year_picture(p), color_model="RGB"), static=True)
     # The values themselves (minutes; NaN where ES visibility starts after the deadline), as a
     # depth image so that hovering shows the number. (A Tensor would be its union-typed buffer,
@@ -372,6 +377,75 @@ def _log_year(rec: rr.RecordingStream, p: EsscanProducts) -> None:
     )
 
 
+def _paper_favourable_days(p: EsscanProducts, target_deg: float) -> np.ndarray:
+    """Day indices inside the paper's favourable period of a target (Table 3), if the
+    scenario states it; the period may wrap the year."""
+    pub = p.summary.get("inclination", {}).get("published")
+    if not pub:
+        return np.zeros(0, dtype=np.int64)
+    ends = {
+        r["figure"]: r["paper"]
+        for r in pub["rows"]
+        if abs(r["target_inc_deg"] - target_deg) < 1e-6 and r["figure"].startswith("favourable_")
+    }
+    if len(ends) != 2:
+        return np.zeros(0, dtype=np.int64)
+    md = np.array(
+        [
+            (d.astype("datetime64[D]").item().month, d.astype("datetime64[D]").item().day)
+            for d in p.inclination.day_utc_ns.astype("datetime64[ns]")
+        ]
+    )
+    key = md[:, 0] * 100 + md[:, 1]
+    a = int(ends["favourable_start"].replace("-", ""))
+    b = int(ends["favourable_end"].replace("-", ""))
+    inside = (key >= a) & (key <= b) if a <= b else (key >= a) | (key <= b)
+    return np.flatnonzero(inside)
+
+
+def _log_inclination_evidence(rec: rr.RecordingStream, p: EsscanProducts, idx: Index) -> None:
+    """What a reviewer needs to judge the inclination-targeting claims: the node rotation the
+    penalty follows, every model's penalty, and the paper's favourable periods on the zero line."""
+    inc = p.inclination
+    _series(
+        rec,
+        "/year/node_rotation_deg",
+        idx,
+        np.degrees(inc.node_rotation_rad),
+        "|Ω_TO − target node| at window mid (deg)",
+        (200, 200, 200),
+    )
+    n = len(inc.day_utc_ns)
+    for m, (model, pens) in enumerate(sorted(inc.model_dv_penalty_m_s.items())):
+        for k, i_rad in enumerate(inc.target_inclinations_rad):
+            deg = float(np.degrees(i_rad))
+            tag = f"{deg:.1f}".replace(".", "_")
+            _series(
+                rec,
+                f"/year/dv_penalty_by_model/{model}/{tag}",
+                idx,
+                pens[k],
+                f"{model} {deg:.1f}° (m/s)",
+                _color(m * len(inc.target_inclinations_rad) + k),
+            )
+    for k, i_rad in enumerate(inc.target_inclinations_rad):
+        deg = float(np.degrees(i_rad))
+        days = _paper_favourable_days(p, deg)
+        if days.size == 0:
+            continue
+        line = np.full(n, np.nan)
+        line[days] = 0.0
+        tag = f"{deg:.1f}".replace(".", "_")
+        _series(
+            rec,
+            f"/year/dv_penalty_m_s/paper_favourable_{tag}",
+            idx,
+            line,
+            f"paper's favourable period {deg:.1f}° (Table 3)",
+            _color(k),
+        )
+
+
 def _log_notes(rec: rr.RecordingStream, p: EsscanProducts) -> None:
     s = p.summary
     lines = [
@@ -380,7 +454,21 @@ def _log_notes(rec: rr.RecordingStream, p: EsscanProducts) -> None:
         "assumptions: LAM Isp, thrust and the AMF#1 ΔV share are scenario inputs, not the paper's",
     ]
     if s.get("inclination"):
-        lines.append(f"inclination model: {s['inclination'].get('model')}")
+        inc = s["inclination"]
+        lines.append(f"inclination model: {inc.get('model')}")
+        node = inc.get("node_geometry", {})
+        if node:
+            lines.append(
+                f"node rotation to the {node['target_node_deg']}° target: largest on "
+                f"{node['max_node_rotation_at']}, least on {node['min_node_rotation_at']}"
+            )
+        for r in inc.get("published", {}).get("rows", []):
+            got = r["computed"][inc["model"]]
+            verdict = "holds" if r["holds"][inc["model"]] else "DOES NOT HOLD"
+            lines.append(
+                f"paper {r['target_inc_deg']}° {r['figure']}: {r['paper']} vs {got} "
+                f"({r['tolerance']}): {verdict}"
+            )
     rec.log("/notes", rr.TextLog("\n".join(lines), level="INFO"), static=True)
 
 
@@ -426,6 +514,16 @@ def year_views() -> rrb.Container:
             rrb.TimeSeriesView(origin="/year/sun_angle_deg", name="Sun angle from node (deg)"),
             rrb.TimeSeriesView(origin="/year/eclipse_min", name="Eclipse (min)"),
             rrb.TimeSeriesView(origin="/year/dv_penalty_m_s", name="ΔV penalty (m/s)"),
+        ),
+        rrb.Vertical(
+            rrb.TimeSeriesView(
+                origin="/year/dv_penalty_by_model", name="ΔV penalty, every model (m/s)"
+            ),
+            rrb.TimeSeriesView(
+                origin="/year",
+                contents=["+ /year/node_rotation_deg"],
+                name="Node rotation to the target (deg)",
+            ),
         ),
         rrb.Spatial2DView(
             origin="/year", contents=["+ /year/picture"], name="ES start: day × injection time"

@@ -155,7 +155,12 @@ def inclination_penalty_frame(p: EsscanProducts) -> pl.DataFrame:
                     "prop_penalty_kg": inc.prop_penalty_kg[k],
                     "dv_reference_m_s": inc.dv_reference_m_s,
                     "raan_at_mid_deg": inc.raan_rad * _DEG,
+                    "node_rotation_deg": inc.node_rotation_rad * _DEG,
                     "mid_utc": _utc("mid_utc", inc.t_mid_utc_ns),
+                }
+                | {
+                    f"dv_penalty_{model}_m_s": pens[k]
+                    for model, pens in sorted(inc.model_dv_penalty_m_s.items())
                 }
             )
         )
