@@ -92,9 +92,7 @@ def test_favourable_half_width_against_the_single_burn_sign_change() -> None:
     for i_t in (0.5, 1.0, 1.5):
 
         def dv(i_deg: float) -> np.ndarray:
-            return amf_dv_m_s(
-                A, E, ARGP, I_TO, raan, i_deg * DEG, NODE_T, MU, "single_apogee_burn"
-            )
+            return amf_dv_m_s(A, E, ARGP, I_TO, raan, i_deg * DEG, NODE_T, MU, "single_apogee_burn")
 
         pen = dv(i_t) - dv(0.1)
         edge = np.degrees(d_omega[np.flatnonzero(pen >= 0.0)[0]])
