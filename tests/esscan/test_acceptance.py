@@ -222,7 +222,11 @@ def _k(products: EsscanProducts, inc_deg: float) -> int:
         pytest.param(
             1.5,
             marks=pytest.mark.xfail(
-                strict=True, reason="computed max ΔV penalty 38.7 m/s vs the paper's 61 ± 12 m/s"
+                strict=True,
+                reason="computed max ΔV penalty 38.7 m/s vs the paper's 61 ± 12 m/s: every "
+                "model is linear in the extra inclination (crossing 27.6 m/s per degree at "
+                "0.5, 1.0 and 1.5°), the paper's 10/31/61 m/s are 25.0/34.4/43.6 m/s per "
+                "degree (test_inclination.py::test_penalty_is_linear_in_the_extra_inclination)",
             ),
         ),
     ],
@@ -256,8 +260,11 @@ def test_propellant_penalty_maxima(products: EsscanProducts, inc: float) -> None
 @pytest.mark.xfail(
     strict=True,
     reason="with the crossing-then-circularise model (and the single apogee burn) the penalty "
-    "peaks at the end of August, where the transfer node is ~180° from the 270° target; the "
-    "issue's May–June for this model is not reproduced",
+    "peaks on Aug 28–29, where the transfer node is farthest (177°) from the 270° target "
+    "(largest node rotation Sep 1); the paper's own Table 1 puts the node at 15° on Jun 21, "
+    "90–105° from the target, so 'May–June, where the node rotation required is maximum' "
+    "contradicts it; only the apogee-constrained comparison model peaks in June (Jun 17, at "
+    "twice the paper's magnitudes). The issue's May–June for this model is not reproduced",
 )
 def test_penalty_peaks_in_may_june(products: EsscanProducts) -> None:
     inc = products.inclination
@@ -272,7 +279,10 @@ def test_penalty_peaks_in_may_june(products: EsscanProducts) -> None:
 @pytest.mark.xfail(
     strict=True,
     reason="computed favourable periods are about Dec 11–May 25 (0.5°), Dec 14–May 23 (1.0°), "
-    "Dec 17–May 20 (1.5°): centred like the paper's but ~2 months longer",
+    "Dec 17–May 20 (1.5°): centred like the paper's but ~2 months longer. Any cost of the "
+    "plane angle alone is favourable for |ΔΩ| < 87.5–89.1° (≈ 5.8 months; "
+    "test_inclination.py::test_favourable_half_width_against_the_single_burn_sign_change); "
+    "the paper's 2.3–3.5 months need a cost that depends on where the burns can be made",
 )
 @pytest.mark.parametrize("inc", [0.5, 1.0, 1.5])
 def test_favourable_periods(products: EsscanProducts, inc: float) -> None:
