@@ -970,6 +970,42 @@ def print_summary(summary: dict[str, Any], file: Any = sys.stdout) -> None:
             f"{t['max_prop_penalty_kg']} kg; favourable {periods}; net life extension "
             f"{t['net_life_extension_months']} months"
         )
+    pub = inc.get("published")
+    if pub:
+        models = list(inc["model_comparison"])
+        short = {
+            "crossing_then_circularise": "crossing",
+            "apogee_then_gso_correction": "apogee+GSO",
+            "single_apogee_burn": "1 burn",
+        }
+        cmp = Table(title="Inclination targeting: the paper vs each model (✗: outside tolerance)")
+        for col in ("°", "figure (tolerance)", "paper", *(short.get(m, m) for m in models)):
+            cmp.add_column(escape(col))
+
+        def cell(v: Any) -> str:
+            if isinstance(v, list):
+                return f"{len(v)} periods"
+            return v[5:] if isinstance(v, str) else str(v)
+
+        for r in pub["rows"]:
+            paper = r["paper"]
+            paper = "–".join(f"{m:02d}" for m in paper) if isinstance(paper, list) else paper
+            cells = []
+            for m in models:
+                text = escape(cell(r["computed"][m]))
+                cells.append(text if r["holds"][m] else f"[red]{text} ✗[/red]")
+            cmp.add_row(
+                f"{r['target_inc_deg']}",
+                escape(f"{r['figure']} ({r['tolerance']})"),
+                escape(str(paper)),
+                *cells,
+            )
+        con.print(cmp)
+        node = inc["node_geometry"]
+        con.print(
+            f"node rotation to the {node['target_node_deg']}° target node: largest on "
+            f"{node['max_node_rotation_at']}, least on {node['min_node_rotation_at']}"
+        )
     out = summary.get("outputs")
     if out:
         con.print(f"wrote {out['rrd']} and {out['tables']}/")
