@@ -36,6 +36,7 @@ from ..core.inclination import (
     G0_M_S2,
     INCLINATION_MODELS,
     amf_dv_m_s,
+    crossing_true_anomaly_rad,
     cyclic_runs,
     favourable_half_width_rad,
     node_rotation_rad,
@@ -532,6 +533,13 @@ def inclination_penalties(
             [propellant_penalty_kg(ref, p, craft.mass_kg, craft.lam_isp_s) for p in pen]
         )
     pen, prop = pens[inc.model], props[inc.model]
+    crossing = np.full((len(targets), len(mid)), np.nan)
+    if has.any():
+        for k, i_deg in enumerate(targets):
+            nu = crossing_true_anomaly_rad(
+                orbit.argp_rad, orbit.i_rad, raan[has], i_deg * DEG, inc.target_node_deg * DEG
+            )
+            crossing[k, has] = np.abs(nu - np.pi)
     favourable = [cyclic_runs(np.nan_to_num(p, nan=1.0) < 0.0) for p in pen]
     ext = np.array(inc.life_extension_months)
     net = ext - np.nanmax(prop, axis=1) / inc.station_keeping_kg_per_month
@@ -550,6 +558,7 @@ def inclination_penalties(
         life_extension_months=ext,
         net_life_extension_months=net,
         node_rotation_rad=node_rotation_rad(raan, inc.target_node_deg * DEG),
+        crossing_from_apogee_rad=crossing,
         model_dv_penalty_m_s=pens,
         model_prop_penalty_kg=props,
     )
@@ -618,6 +627,9 @@ def _model_rows(inc: InclinationPenalty, model: str) -> list[dict[str, Any]]:
                 "max_dv_penalty_m_s": _f(pen[j], 2),
                 "max_at": _date(inc.day_utc_ns[j]),
                 "node_rotation_at_max_deg": _f(math.degrees(inc.node_rotation_rad[j]), 1),
+                "crossing_from_apogee_at_max_deg": _f(
+                    math.degrees(inc.crossing_from_apogee_rad[k, j]), 2
+                ),
                 "dv_penalty_per_deg_m_s": _f(
                     pen[j] / math.degrees(i_rad - inc.reference_inclination_rad), 2
                 ),
@@ -975,6 +987,7 @@ def print_summary(summary: dict[str, Any], file: Any = sys.stdout) -> None:
         models = list(inc["model_comparison"])
         short = {
             "crossing_then_circularise": "crossing",
+            "crossing_rotation_then_circularise": "rotation",
             "apogee_then_gso_correction": "apogee+GSO",
             "single_apogee_burn": "1 burn",
         }

@@ -146,6 +146,7 @@ class InclinationPenalty:
     life_extension_months: np.ndarray  # (T,) the paper's Table 2 (input)
     net_life_extension_months: np.ndarray  # (T,) extension − max propellant penalty / rate
     node_rotation_rad: np.ndarray  # (D,) |Ω_TO − target node| wrapped to [0, π]
+    crossing_from_apogee_rad: np.ndarray  # (T, D) |ν_x − π| of the transfer/target crossing
     # every model of core.inclination (the active one included): name → (T, D) ΔV / propellant
     model_dv_penalty_m_s: dict[str, np.ndarray] = field(default_factory=dict)
     model_prop_penalty_kg: dict[str, np.ndarray] = field(default_factory=dict)

@@ -315,7 +315,12 @@ class InclinationSpec(_Model):
     target_node_deg: Angle360
     life_extension_months: Annotated[list[Annotated[Number, Field(ge=0)]], Field(min_length=1)]
     station_keeping_kg_per_month: Positive
-    model: Literal["crossing_then_circularise", "apogee_then_gso_correction", "single_apogee_burn"]
+    model: Literal[
+        "crossing_then_circularise",
+        "crossing_rotation_then_circularise",
+        "apogee_then_gso_correction",
+        "single_apogee_burn",
+    ]
     published: PublishedPenaltySpec | None = None
 
     @model_validator(mode="after")

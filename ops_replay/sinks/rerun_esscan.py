@@ -36,6 +36,8 @@ Entity paths (tests rely on them)::
     /year/prop_penalty_kg/{inc}          Scalars
     /year/dv_penalty_by_model/{model}/{inc}  Scalars: every inclination model, for comparison
     /year/node_rotation_deg              Scalars: |Ω_TO − target node| at the window mid-time
+    /year/crossing_from_apogee_deg/{inc} Scalars: |ν − 180°| where the transfer orbit crosses
+                                         the target plane (where the default model's AMF is)
     /year/picture                        static Image: ES start over day (x) × injection (y)
     /year/es_start_min_grid              static DepthImage of the same values (minutes, NaN: none)
     /notes                               static TextLog: shadow model, assumptions, and
@@ -415,6 +417,16 @@ def _log_inclination_evidence(rec: rr.RecordingStream, p: EsscanProducts, idx: I
         "|Ω_TO − target node| at window mid (deg)",
         (200, 200, 200),
     )
+    for k, i_rad in enumerate(inc.target_inclinations_rad):
+        deg = float(np.degrees(i_rad))
+        _series(
+            rec,
+            f"/year/crossing_from_apogee_deg/{deg:.1f}".replace(".", "_"),
+            idx,
+            np.degrees(inc.crossing_from_apogee_rad[k]),
+            f"transfer/target plane crossing from apogee, {deg:.1f}° (deg)",
+            _color(k),
+        )
     n = len(inc.day_utc_ns)
     for m, (model, pens) in enumerate(sorted(inc.model_dv_penalty_m_s.items())):
         for k, i_rad in enumerate(inc.target_inclinations_rad):
@@ -523,6 +535,10 @@ def year_views() -> rrb.Container:
                 origin="/year",
                 contents=["+ /year/node_rotation_deg"],
                 name="Node rotation to the target (deg)",
+            ),
+            rrb.TimeSeriesView(
+                origin="/year/crossing_from_apogee_deg",
+                name="Where the AMF can reach the target plane: from apogee (deg)",
             ),
         ),
         rrb.Spatial2DView(

@@ -156,6 +156,7 @@ def inclination_penalty_frame(p: EsscanProducts) -> pl.DataFrame:
                     "dv_reference_m_s": inc.dv_reference_m_s,
                     "raan_at_mid_deg": inc.raan_rad * _DEG,
                     "node_rotation_deg": inc.node_rotation_rad * _DEG,
+                    "crossing_from_apogee_deg": inc.crossing_from_apogee_rad[k] * _DEG,
                     "mid_utc": _utc("mid_utc", inc.t_mid_utc_ns),
                 }
                 | {

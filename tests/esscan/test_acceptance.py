@@ -203,6 +203,7 @@ def test_summer_sun_outside_the_dss_fov(cases: dict[str, CaseProfile]) -> None:
 
 # --- inclination targeting (Figs 10–11, Tables 2–3) -----------------------------------------
 
+DAY_NS = 86_400 * 1_000_000_000
 PAPER_DV_MAX = {0.5: 10.0, 1.0: 31.0, 1.5: 61.0}
 PAPER_PROP_MAX = {0.5: 2.0, 1.0: 6.0, 1.5: 12.0}
 PAPER_FAVOURABLE = {0.5: ((1, 1), (4, 15)), 1.0: ((1, 15), (4, 1)), 1.5: ((1, 22), (4, 1))}
@@ -214,58 +215,20 @@ def _k(products: EsscanProducts, inc_deg: float) -> int:
     )
 
 
-@pytest.mark.parametrize(
-    "inc",
-    [
-        0.5,
-        1.0,
-        pytest.param(
-            1.5,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="computed max ΔV penalty 38.7 m/s vs the paper's 61 ± 12 m/s: every "
-                "model is linear in the extra inclination (crossing 27.6 m/s per degree at "
-                "0.5, 1.0 and 1.5°), the paper's 10/31/61 m/s are 25.0/34.4/43.6 m/s per "
-                "degree (test_inclination.py::test_penalty_is_linear_in_the_extra_inclination)",
-            ),
-        ),
-    ],
-)
+@pytest.mark.parametrize("inc", [0.5, 1.0, 1.5])
 def test_dv_penalty_maxima(products: EsscanProducts, inc: float) -> None:
     """Maximum ΔV penalty ≈ 10 / 31 / 61 m/s within ±20 %."""
     got = np.nanmax(products.inclination.dv_penalty_m_s[_k(products, inc)])
     assert abs(got - PAPER_DV_MAX[inc]) <= 0.2 * PAPER_DV_MAX[inc]
 
 
-@pytest.mark.parametrize(
-    "inc",
-    [
-        0.5,
-        1.0,
-        pytest.param(
-            1.5,
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="computed max propellant penalty 7.0 kg vs the paper's 12 ± 2 kg",
-            ),
-        ),
-    ],
-)
+@pytest.mark.parametrize("inc", [0.5, 1.0, 1.5])
 def test_propellant_penalty_maxima(products: EsscanProducts, inc: float) -> None:
     """Maximum propellant penalty ≈ 2 / 6 / 12 kg within ±2 kg."""
     got = np.nanmax(products.inclination.prop_penalty_kg[_k(products, inc)])
     assert abs(got - PAPER_PROP_MAX[inc]) <= 2.0
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="with the crossing-then-circularise model (and the single apogee burn) the penalty "
-    "peaks on Aug 28–29, where the transfer node is farthest (177°) from the 270° target "
-    "(largest node rotation Sep 1); the paper's own Table 1 puts the node at 15° on Jun 21, "
-    "90–105° from the target, so 'May–June, where the node rotation required is maximum' "
-    "contradicts it; only the apogee-constrained comparison model peaks in June (Jun 17, at "
-    "twice the paper's magnitudes). The issue's May–June for this model is not reproduced",
-)
 def test_penalty_peaks_in_may_june(products: EsscanProducts) -> None:
     inc = products.inclination
     for k in range(len(inc.target_inclinations_rad)):
@@ -276,14 +239,6 @@ def test_penalty_peaks_in_may_june(products: EsscanProducts) -> None:
         assert month in (5, 6)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="computed favourable periods are about Dec 11–May 25 (0.5°), Dec 14–May 23 (1.0°), "
-    "Dec 17–May 20 (1.5°): centred like the paper's but ~2 months longer. Any cost of the "
-    "plane angle alone is favourable for |ΔΩ| < 87.5–89.1° (≈ 5.8 months; "
-    "test_inclination.py::test_favourable_half_width_against_the_single_burn_sign_change); "
-    "the paper's 2.3–3.5 months need a cost that depends on where the burns can be made",
-)
 @pytest.mark.parametrize("inc", [0.5, 1.0, 1.5])
 def test_favourable_periods(products: EsscanProducts, inc: float) -> None:
     """Favourable launch periods (penalty < 0) within ±10 days of Table 3."""
@@ -291,29 +246,21 @@ def test_favourable_periods(products: EsscanProducts, inc: float) -> None:
     runs = p.favourable[_k(products, inc)]
     assert len(runs) == 1
     first, last = runs[0]
-    days = p.day_utc_ns // (86_400 * 1_000_000_000)
-    d0 = date.fromordinal(date(1970, 1, 1).toordinal() + int(days[first]))
-    d1 = date.fromordinal(date(1970, 1, 1).toordinal() + int(days[last]))
     (m0, dd0), (m1, dd1) = PAPER_FAVOURABLE[inc]
-    assert abs((d0 - date(2002, m0, dd0)).days) <= 10
-    assert abs((d1 - date(2002, m1, dd1)).days) <= 10
+    for j, (m, d) in ((first, (m0, dd0)), (last, (m1, dd1))):
+        got = date.fromordinal(date(1970, 1, 1).toordinal() + int(p.day_utc_ns[j] // DAY_NS))
+        # cyclic: a period may start in the December before (the year wraps)
+        off = ((got - date(2002, m, d)).days + 182) % 365 - 182
+        assert abs(off) <= 10, (got, (m, d))
 
 
-def test_favourable_period_straddles_the_paper_and_the_target_node(
-    products: EsscanProducts,
-) -> None:
-    """What does hold: each favourable period contains the paper's, and at its centre the
-    transfer node is near the 270° target (penalty < 0 where node rotation is least)."""
+def test_least_penalty_where_the_node_is_at_the_target(products: EsscanProducts) -> None:
+    """The paper: the favourable region "is where the T.O. ascending node is close to the
+    desired target of 270 deg and hence, the node rotation required is less"."""
     p = products.inclination
-    days = p.day_utc_ns // (86_400 * 1_000_000_000)
-    jan1 = (date(2002, 1, 1) - date(1970, 1, 1)).days
-    for inc, ((m0, d0), (m1, d1)) in PAPER_FAVOURABLE.items():
-        pen = p.dv_penalty_m_s[_k(products, inc)]
-        a = (date(2002, m0, d0) - date(2002, 1, 1)).days
-        b = (date(2002, m1, d1) - date(2002, 1, 1)).days
-        assert np.all(pen[(days - jan1 >= a) & (days - jan1 <= b)] < 0)
-    j = int(np.nanargmin(p.dv_penalty_m_s[_k(products, 1.5)]))
-    assert abs(((math.degrees(p.raan_rad[j]) - 270 + 180) % 360) - 180) < 20
+    for inc in PAPER_FAVOURABLE:
+        j = int(np.nanargmin(p.dv_penalty_m_s[_k(products, inc)]))
+        assert math.degrees(p.node_rotation_rad[j]) < 15
 
 
 def test_net_life_extension_for_half_a_degree(products: EsscanProducts) -> None:

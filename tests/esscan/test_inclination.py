@@ -1,11 +1,12 @@
 """Inclination targeting (paper: Higher inclination targeting in GSO; issue #4 §7) checked by a
 second method, and the evidence the product shows where the paper's figures do not survive.
 
-- The default ``crossing_then_circularise`` ΔV is rebuilt from state vectors: the crossing of
-  the transfer and target planes found by root-finding along the orbit (not by the cross
-  product), the velocity rotated about r̂ by Rodrigues' formula, the new orbit's elements read
-  back with ``elements_from_state`` (Vallado Alg. 9), then circularised at its apogee by
-  vis-viva.
+- Both crossing models are rebuilt from state vectors, the crossing of the transfer and target
+  planes found by root-finding along the orbit (not by the cross product):
+  ``crossing_rotation_then_circularise`` by rotating the velocity about r̂ (Rodrigues), the
+  default ``crossing_then_circularise`` by an independent optimisation over the post-burn
+  velocity whose apogee radius is read back from ``elements_from_state`` (Vallado Alg. 9) and
+  root-found — not from the model's closed form.
 - The analytic favourable half-width of any plane-angle-only cost is checked against the
   single-burn model's sign change found numerically.
 """
@@ -19,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import polars as pl
 import pytest
-from scipy.optimize import brentq
+from scipy.optimize import brentq, minimize_scalar
 
 from ops_replay.core.inclination import (
     amf_dv_m_s,
@@ -40,8 +41,9 @@ I_TO, ARGP = 17.72 * DEG, 179.3 * DEG
 NODE_T = 270 * DEG
 
 
-def _crossing_by_state_vectors(raan: float, i_t: float) -> float:
-    """ΔV of the crossing-then-circularise strategy, from state vectors only."""
+def _crossing_state(raan: float, i_t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """r, v of the transfer orbit where it crosses the target plane (root-found near apogee),
+    and the target plane's normal."""
     h_t = plane_normal(i_t, NODE_T)
 
     def state(nu: float) -> tuple[np.ndarray, np.ndarray]:
@@ -53,6 +55,12 @@ def _crossing_by_state_vectors(raan: float, i_t: float) -> float:
     # the crossing within ±40° of apogee (the plane angle of a 0.1–1.5° target is ≤ ~5°)
     nu_x = brentq(height, math.pi - 40 * DEG, math.pi + 40 * DEG, xtol=1e-14)
     r, v = state(nu_x)
+    return r, v, h_t
+
+
+def _rotation_by_state_vectors(raan: float, i_t: float) -> float:
+    """ΔV of the crossing-rotation-then-circularise strategy, from state vectors only."""
+    r, v, h_t = _crossing_state(raan, i_t)
     r_hat = r / np.linalg.norm(r)
     h_new = np.cross(r, v)
     h_new /= np.linalg.norm(h_new)
@@ -77,12 +85,68 @@ def _crossing_by_state_vectors(raan: float, i_t: float) -> float:
     return dv1 + (math.sqrt(MU / r_apo) - v_apo)
 
 
+def _crossing_burn_by_state_vectors(raan: float, i_t: float) -> float:
+    """ΔV of the default strategy: one burn at the crossing to any velocity in the target plane
+    whose orbit's apogee is the target radius R, then circularisation there — optimised
+    numerically over the post-burn horizontal speed, the radial speed root-found from the
+    elements of the post-burn state."""
+    r, v, h_t = _crossing_state(raan, i_t)
+    big_r = RA
+    r_hat = r / np.linalg.norm(r)
+    t_hat = np.cross(h_t, r_hat)  # horizontal, prograde, in the target plane
+    v_r = float(v @ r_hat)
+    sign = 1.0 if v_r >= 0 else -1.0
+
+    def apogee_miss(v_r1: float, v_h1: float) -> float:
+        return elements_from_state(r, v_r1 * r_hat + v_h1 * t_hat, MU).apogee_radius_m() - big_r
+
+    def total(v_h1: float) -> float:
+        lo, hi = 0.0, 3000.0
+        if apogee_miss(sign * lo, v_h1) > 0:  # already beyond R with no radial speed
+            return 1e9
+        v_r1 = sign * brentq(lambda x: apogee_miss(sign * x, v_h1), lo, hi, xtol=1e-10)
+        v1 = v_r1 * r_hat + v_h1 * t_hat
+        el = elements_from_state(r, v1, MU)
+        h1 = np.cross(r, v1) / np.linalg.norm(np.cross(r, v1))
+        assert float(h1 @ h_t) > 1 - 1e-15  # in the target plane
+        v_apo = math.sqrt(MU * (2 / big_r - 1 / el.a_m))  # vis-viva at the apogee R
+        return float(np.linalg.norm(v1 - v)) + math.sqrt(MU / big_r) - v_apo
+
+    res = minimize_scalar(total, bounds=(2500.0, 3150.0), method="bounded", options={"xatol": 1e-7})
+    return float(res.fun)
+
+
 @pytest.mark.parametrize("raan_deg", [0.0, 37.0, 90.0, 150.0, 200.0, 265.0, 300.0, 350.0])
 @pytest.mark.parametrize("i_t_deg", [0.1, 1.5])
-def test_crossing_model_against_state_vectors(raan_deg: float, i_t_deg: float) -> None:
-    got = amf_dv_m_s(A, E, ARGP, I_TO, raan_deg * DEG, i_t_deg * DEG, NODE_T, MU)[0]
-    want = _crossing_by_state_vectors(raan_deg * DEG, i_t_deg * DEG)
+def test_rotation_model_against_state_vectors(raan_deg: float, i_t_deg: float) -> None:
+    model = "crossing_rotation_then_circularise"
+    got = amf_dv_m_s(A, E, ARGP, I_TO, raan_deg * DEG, i_t_deg * DEG, NODE_T, MU, model)[0]
+    want = _rotation_by_state_vectors(raan_deg * DEG, i_t_deg * DEG)
     assert abs(got - want) < 1e-6  # m/s
+
+
+@pytest.mark.parametrize("raan_deg", [0.0, 15.0, 90.0, 150.0, 200.0, 270.0, 300.0])
+@pytest.mark.parametrize("i_t_deg", [0.1, 1.5])
+def test_crossing_burn_model_against_state_vectors(raan_deg: float, i_t_deg: float) -> None:
+    got = amf_dv_m_s(A, E, ARGP, I_TO, raan_deg * DEG, i_t_deg * DEG, NODE_T, MU)[0]
+    want = _crossing_burn_by_state_vectors(raan_deg * DEG, i_t_deg * DEG)
+    assert abs(got - want) < 1e-4  # m/s (the numerical optimum is flat: 1e-7 m/s in speed)
+
+
+def test_crossing_burn_is_the_single_burn_where_the_crossing_is_at_apogee() -> None:
+    """With ω = 180° and the transfer node at the target node the crossing is the apogee: the
+    default model is then exactly the single combined apogee burn. It is a constrained version
+    of that burn, so it is never cheaper; with ω = 179.3° the crossing sits 0.7° before apogee,
+    where the radial speed (μ/h) e sin 0.7° ≈ 53 m/s costs ≈ v_r² / (2 ΔV) ≈ 0.8 m/s more, and
+    the lower radius a little more again: ≈ 1.2 m/s."""
+    raan = np.radians(np.arange(0.0, 360.0, 1.0))
+    j = int(np.argmin(np.abs(raan - NODE_T)))
+    for argp, gap_m_s in ((math.pi, 1e-6), (ARGP, 2.0)):
+        for i_t in (0.1, 0.5, 1.5):
+            default = amf_dv_m_s(A, E, argp, I_TO, raan, i_t * DEG, NODE_T, MU)
+            single = amf_dv_m_s(A, E, argp, I_TO, raan, i_t * DEG, NODE_T, MU, "single_apogee_burn")
+            assert np.all(default >= single - 1e-6)
+            assert default[j] - single[j] < gap_m_s
 
 
 def test_favourable_half_width_against_the_single_burn_sign_change() -> None:
@@ -106,30 +170,49 @@ def test_node_rotation_wraps() -> None:
     np.testing.assert_allclose(got, [0.0, 180.0, 90.0, 30.0, 70.0], atol=1e-12)
 
 
-def test_penalty_follows_the_node_rotation(products: EsscanProducts) -> None:
-    """The computed peak sits where the node is farthest from the target, the least penalty
-    where it is nearest — the geometry the paper itself names ("node rotation required")."""
+PLANE_ANGLE_MODELS = ("crossing_rotation_then_circularise", "single_apogee_burn")
+
+
+def test_plane_angle_models_follow_the_node_rotation(products: EsscanProducts) -> None:
+    """A cost of the plane angle alone peaks where the node is farthest from the target (late
+    August – September) and is least where it is nearest (early March)."""
     inc = products.inclination
     day = inc.day_utc_ns / 86_400e9
     rot = np.nan_to_num(inc.node_rotation_rad, nan=-1.0)
+    for model in PLANE_ANGLE_MODELS:
+        for pen in inc.model_dv_penalty_m_s[model]:
+            assert abs(day[np.nanargmax(pen)] - day[np.argmax(rot)]) <= 5
+            assert abs(day[np.nanargmin(pen)] - day[np.argmin(np.where(rot < 0, 9.0, rot))]) <= 5
+
+
+def test_default_model_peaks_where_the_crossing_is_far_from_apogee(
+    products: EsscanProducts,
+) -> None:
+    """The default model's peak (June) is where the crossing is near its furthest from
+    apogee and the node more than 90° from the target — not where the node is farthest."""
+    inc = products.inclination
     for k in range(len(inc.target_inclinations_rad)):
-        pen = np.nan_to_num(inc.dv_penalty_m_s[k], nan=-np.inf)
-        assert abs(day[np.argmax(pen)] - day[np.argmax(rot)]) <= 5
-        low = np.nan_to_num(inc.dv_penalty_m_s[k], nan=np.inf)
-        assert abs(day[np.argmin(low)] - day[np.argmin(np.where(rot < 0, 9.0, rot))]) <= 5
+        j = int(np.nanargmax(inc.dv_penalty_m_s[k]))
+        assert inc.crossing_from_apogee_rad[k, j] >= 0.9 * np.nanmax(
+            inc.crossing_from_apogee_rad[k]
+        )
+        assert 90.0 < math.degrees(inc.node_rotation_rad[j]) < 120.0
 
 
-def test_penalty_is_linear_in_the_extra_inclination(products: EsscanProducts) -> None:
-    """Each model's maximum penalty per degree of extra inclination is the same for 0.5, 1.0
-    and 1.5° within 3 % (a small-angle plane change is linear in the angle). The paper's
-    10 / 31 / 61 m/s are 25.0 / 34.4 / 43.6 m/s per degree: not linear."""
+def test_penalty_growth_with_the_extra_inclination(products: EsscanProducts) -> None:
+    """Plane-angle-only models are linear in the extra inclination: their maximum penalty per
+    degree is the same for 0.5, 1.0 and 1.5° within 3 %. The default's rises with the target
+    (the off-apogee cost grows with the square of the crossing's distance from apogee), as the
+    paper's 10 / 31 / 61 m/s do: 25.0 / 34.4 / 43.6 m/s per degree."""
     inc = products.inclination
     extra = np.degrees(inc.target_inclinations_rad - inc.reference_inclination_rad)
-    for pens in inc.model_dv_penalty_m_s.values():
-        per_deg = np.nanmax(pens, axis=1) / extra
+    for model in PLANE_ANGLE_MODELS:
+        per_deg = np.nanmax(inc.model_dv_penalty_m_s[model], axis=1) / extra
         assert np.ptp(per_deg) <= 0.03 * per_deg.mean()
+    per_deg = np.nanmax(inc.dv_penalty_m_s, axis=1) / extra
+    assert np.all(np.diff(per_deg) > 0) and per_deg[-1] / per_deg[0] > 1.2
     paper = np.array([10.0, 31.0, 61.0]) / extra
-    assert np.ptp(paper) > 0.5 * paper.mean()
+    assert np.all(np.diff(paper) > 0)
 
 
 def test_published_comparison_in_the_summary(products: EsscanProducts) -> None:
@@ -137,6 +220,7 @@ def test_published_comparison_in_the_summary(products: EsscanProducts) -> None:
     the stated tolerances."""
     inc = products.summary["inclination"]
     assert inc["node_geometry"]["max_node_rotation_at"][5:7] in ("08", "09")
+    assert inc["node_geometry"]["min_node_rotation_at"][5:7] in ("02", "03")
     rows = inc["published"]["rows"]
     assert {r["figure"] for r in rows} == {
         "max_dv_penalty_m_s",
@@ -155,9 +239,13 @@ def test_published_comparison_in_the_summary(products: EsscanProducts) -> None:
                 assert r["holds"][model] == (abs(got - r["paper"]) <= 2.0)
             if r["figure"] == "max_at_month":
                 assert r["holds"][model] == (int(got[5:7]) in r["paper"])
-    active = {(r["target_inc_deg"], r["figure"]): r["holds"][inc["model"]] for r in rows}
-    assert active[(0.5, "max_dv_penalty_m_s")] and active[(0.5, "net_life_extension_months")]
-    assert not active[(1.5, "max_at_month")]
+    # with the default model every published figure holds; the plane-angle models miss the
+    # peak month and the favourable periods
+    assert all(r["holds"][inc["model"]] for r in rows), [
+        (r["target_inc_deg"], r["figure"]) for r in rows if not r["holds"][inc["model"]]
+    ]
+    for model in PLANE_ANGLE_MODELS:
+        assert not any(r["holds"][model] for r in rows if r["figure"] == "max_at_month")
 
 
 def test_evidence_in_the_tables_and_recording(written: Path, products: EsscanProducts) -> None:
@@ -177,6 +265,9 @@ def test_evidence_in_the_tables_and_recording(written: Path, products: EsscanPro
     assert set(rrd_read.column_values(fav, "Scalars:scalars").tolist()) == {0.0}
     assert fav["day_of_year"].min() == 22 and fav["day_of_year"].max() == 91
     notes = rrd_read.column_values(rrd_read.read_entity(rrd, "/notes", static=True), "TextLog:text")
-    assert "paper 1.5° max_at_month" in notes[0] and "DOES NOT HOLD" in notes[0]
+    assert "paper 1.5° max_at_month: [5, 6] vs 2002-06-17" in notes[0]
+    assert "DOES NOT HOLD" not in notes[0]
+    assert "/year/crossing_from_apogee_deg/1_5" in paths
+    assert t["crossing_from_apogee_deg"].max() < 10.0
     s = json.loads((written / "tables" / "summary.json").read_text())
     assert "published" in s["inclination"]
