@@ -833,6 +833,19 @@ def summarise(products: EsscanProducts, orbit: lw.TransferOrbit, sc: KalpanaScen
                     (a.burn_start_s - a.es_roll_enters_s) / 60, 2
                 ),
                 "t_ref_min": _f(a.t_ref_s / 60, 2),
+                # the sensitivity to the finite burn starting t_b/2 before t_ref: the expected
+                # readings at its start, beside the t_ref values above (attitude held fixed)
+                **{
+                    f"{name}_at_burn_start_deg": _f(
+                        math.degrees(float(np.interp(a.burn_start_s, a.t_s, series))), 2
+                    )
+                    for name, series in (
+                        ("es_roll", a.es_roll_rad),
+                        ("es_pitch", a.es_pitch_rad),
+                        ("dss_yaw", a.dss_yaw_series_rad),
+                        ("dss_pitch", a.dss_pitch_series_rad),
+                    )
+                },
             }
         )
     incl = _inclination_summary(products, orbit, sc)

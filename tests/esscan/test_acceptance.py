@@ -291,3 +291,21 @@ def test_an_apogee_only_amf_peaks_in_may_june(products: EsscanProducts) -> None:
         assert row["max_at"][5:7] in ("05", "06")
     got = [r["max_dv_penalty_m_s"] for r in rows]
     assert got == pytest.approx([22.4, 50.5, 78.5], abs=0.5)
+
+
+def test_finite_burn_sensitivity_of_the_amf_readings(
+    products: EsscanProducts, cases: dict[str, CaseProfile]
+) -> None:
+    """The burn starts t_b/2 before t_ref with the attitude already held: the ES readings there
+    are the spacecraft's motion over t_b/2 (≈ (v_a / r_a)·t_b/2 of true anomaly, ~1.7° at apogee,
+    seen through û's tilt) and still inside their linear ranges; the DSS hardly moves (the Sun
+    moves ~0.01° in 13 min)."""
+    for row in products.summary["cases"]:
+        a = cases[row["case"]].amf
+        half_burn_s = a.t_ref_s - a.burn_start_s
+        swept_deg = math.degrees(1597.0 / 42164e3 * half_burn_s)  # apogee speed / radius
+        assert abs(row["es_pitch_at_burn_start_deg"]) <= swept_deg
+        assert abs(row["es_pitch_at_burn_start_deg"]) <= 5.1
+        assert abs(row["es_roll_at_burn_start_deg"]) <= 2.25
+        assert abs(row["dss_yaw_at_burn_start_deg"] - row["dss_yaw_deg"]) < 0.05
+        assert abs(row["dss_pitch_at_burn_start_deg"] - row["dss_pitch_deg"]) < 0.05
