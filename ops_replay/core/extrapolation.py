@@ -114,25 +114,21 @@ def taylor_step(r, v, h: float, mu: float, k: float):
     numpy's per-call overhead would cost ~30× the arithmetic on a single 3-vector."""
     r = np.asarray(r, float)
     v = np.asarray(v, float)
+    t1, t2, t3, t4 = h, h * h / 2.0, h**3 / 6.0, h**4 / 24.0
     if r.size == 3:
         (x, y, z), (vx, vy, vz) = r.reshape(3).tolist(), v.reshape(3).tolist()
-        (ax, ay, az), (jx, jy, jz), (sx, sy, sz) = _derivs(x, y, z, vx, vy, vz, mu, k)
-        a = np.array([ax, ay, az])
-        j = np.array([jx, jy, jz])
-        s = np.array([sx, sy, sz])
-        shape = r.shape
-        r, v = r.reshape(3), v.reshape(3)
-    else:
-        a3, j3, s3 = _derivs(
-            r[..., 0], r[..., 1], r[..., 2], v[..., 0], v[..., 1], v[..., 2], mu, k, sqrt=np.sqrt
-        )
-        a, j, s = np.stack(a3, -1), np.stack(j3, -1), np.stack(s3, -1)
-        shape = None
-    t1, t2, t3, t4 = h, h * h / 2.0, h**3 / 6.0, h**4 / 24.0
+        a, j, s = _derivs(x, y, z, vx, vy, vz, mu, k)
+        p0, v0 = (x, y, z), (vx, vy, vz)
+        # the same sums as the array form below, term by term, on plain floats
+        r1 = [p0[i] + v0[i] * t1 + a[i] * t2 + j[i] * t3 + s[i] * t4 for i in range(3)]
+        v1 = [v0[i] + a[i] * t1 + j[i] * t2 + s[i] * t3 for i in range(3)]
+        return np.array(r1).reshape(r.shape), np.array(v1).reshape(r.shape)
+    a3, j3, s3 = _derivs(
+        r[..., 0], r[..., 1], r[..., 2], v[..., 0], v[..., 1], v[..., 2], mu, k, sqrt=np.sqrt
+    )
+    a, j, s = np.stack(a3, -1), np.stack(j3, -1), np.stack(s3, -1)
     r1 = r + v * t1 + a * t2 + j * t3 + s * t4
     v1 = v + a * t1 + j * t2 + s * t3
-    if shape is not None:
-        return r1.reshape(shape), v1.reshape(shape)
     return r1, v1
 
 

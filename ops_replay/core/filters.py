@@ -434,6 +434,8 @@ def gravity_gradient(r, mu=WGS84.mu_m3_s2, j2=WGS84.j2, re_m=WGS84.a_m) -> np.nd
       ∂c/∂x_j = -5 (2 z δ_jz / r² - 2 z² x_j / r⁴).
     """
     r = np.asarray(r, float)
+    if r.size == 3:
+        return _gravity_gradient_one(r, mu, j2, re_m)
     r2 = np.einsum("...i,...i->...", r, r)
     inv_r3 = 1.0 / (r2 * np.sqrt(r2))
     # collected form: G = α r rᵀ + β I + (J2 terms along e_z)
@@ -458,6 +460,30 @@ def gravity_gradient(r, mu=WGS84.mu_m3_s2, j2=WGS84.j2, re_m=WGS84.a_m) -> np.nd
     return G
 
 
+def _gravity_gradient_one(r: np.ndarray, mu: float, j2: float, re_m: float) -> np.ndarray:
+    """:func:`gravity_gradient` of one position, on plain floats (the same operations; numpy's
+    per-call overhead would cost ~10× the arithmetic on one 3×3)."""
+    x, y, z = r.reshape(3).tolist()
+    r2 = x * x + y * y + z * z
+    inv_r3 = 1.0 / (r2 * math.sqrt(r2))
+    alpha = 3.0 * mu * inv_r3 / r2
+    beta = -mu * inv_r3
+    gx = gy = gz = 0.0
+    ks = 0.0
+    if j2:
+        ks = -1.5 * j2 * mu * re_m * re_m * inv_r3 / r2
+        w = z * z / r2
+        alpha = alpha + ks * (35.0 * w - 5.0) / r2
+        beta = beta + ks * (1.0 - 5.0 * w)
+        c = 10.0 * ks * z / r2
+        gx, gy, gz = c * x, c * y, c * z
+    axx, axy, axz = alpha * (x * x) + beta, alpha * (x * y), alpha * (x * z) - gx
+    ayy, ayz = alpha * (y * y) + beta, alpha * (y * z) - gy
+    azz = alpha * (z * z) + beta - gz - gz + 2.0 * ks
+    g = np.array([axx, axy, axz, axy, ayy, ayz, axz, ayz, azz])
+    return g.reshape(*r.shape, 3)
+
+
 def taylor4_step(r, v, h, mu, k):
     """One 4th-order Taylor (f-and-g) step of length h for states (..., 3): the paper's TRAJEX
     step (§4.1, with J2 when k = -3/2 J2 μ Re² ≠ 0), the same code as
@@ -466,6 +492,9 @@ def taylor4_step(r, v, h, mu, k):
         r₁ = r + v h + r⁽²⁾h²/2 + r⁽³⁾h³/6 + r⁽⁴⁾h⁴/24,  v₁ = v + r⁽²⁾h + r⁽³⁾h²/2 + r⁽⁴⁾h³/6.
     """
     return taylor_step(r, v, h, mu, k)
+
+
+_PHI_BASE: dict[float, np.ndarray] = {}
 
 
 def ekf_transition(r, h, mu, j2, re_m) -> np.ndarray:
@@ -480,6 +509,19 @@ def ekf_transition(r, h, mu, j2, re_m) -> np.ndarray:
     :func:`taylor4_step`.
     """
     G = gravity_gradient(r, mu, j2, re_m)
+    if G.size == 9:  # one state: the same entries, from a cached [[I, hI], [0, I]]
+        base = _PHI_BASE.get(h)
+        if base is None:
+            base = _PHI_BASE[h] = np.block(
+                [[np.eye(3), h * np.eye(3)], [np.zeros((3, 3)), np.eye(3)]]
+            )
+        g3 = G.reshape(3, 3)
+        d = (0.5 * h * h) * g3
+        phi = base.copy()
+        phi[:3, :3] += d
+        phi[3:, 3:] += d
+        phi[3:, :3] = h * g3
+        return phi.reshape(*G.shape[:-2], 6, 6)
     phi = np.zeros((*G.shape[:-2], 6, 6))
     diag = 0.5 * h * h * G
     d = np.arange(3)

@@ -30,7 +30,7 @@ import numpy as np
 
 def symmetrise(P: np.ndarray) -> np.ndarray:
     """(P + Pᵀ)/2: removes the round-off asymmetry that the products accumulate."""
-    out = np.add(P, np.swapaxes(P, -1, -2))
+    out = P + P.swapaxes(-1, -2)
     out *= 0.5
     return out
 
@@ -57,6 +57,25 @@ def inv_small(S: np.ndarray) -> np.ndarray:
         a, b, c, d = S[..., 0, 0], S[..., 0, 1], S[..., 1, 0], S[..., 1, 1]
         det = a * d - b * c
         return np.stack([np.stack([d, -b], -1), np.stack([-c, a], -1)], -2) / det[..., None, None]
+    if m == 3 and S.size == 9:  # one matrix: the same algebra on plain floats
+        (s00, s01, s02), (s10, s11, s12), (s20, s21, s22) = S.reshape(3, 3).tolist()
+        c00 = s11 * s22 - s12 * s21
+        c01 = s12 * s20 - s10 * s22
+        c02 = s10 * s21 - s11 * s20
+        inv_det = 1.0 / (s00 * c00 + s01 * c01 + s02 * c02)
+        return np.array(
+            [
+                c00 * inv_det,
+                (s02 * s21 - s01 * s22) * inv_det,
+                (s01 * s12 - s02 * s11) * inv_det,
+                c01 * inv_det,
+                (s00 * s22 - s02 * s20) * inv_det,
+                (s02 * s10 - s00 * s12) * inv_det,
+                c02 * inv_det,
+                (s01 * s20 - s00 * s21) * inv_det,
+                (s00 * s11 - s01 * s10) * inv_det,
+            ]
+        ).reshape(S.shape)
     if m == 3:
         s00, s01, s02 = S[..., 0, 0], S[..., 0, 1], S[..., 0, 2]
         s10, s11, s12 = S[..., 1, 0], S[..., 1, 1], S[..., 1, 2]
@@ -100,7 +119,7 @@ def _mv(A, x):
 
 
 def _t(A):
-    return np.swapaxes(A, -1, -2)
+    return A.swapaxes(-1, -2)
 
 
 def predict(x, P, F, Q):

@@ -17,6 +17,7 @@ vectorised over leading axes: arrays (..., 3) and matrices (..., 3, 3).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -54,6 +55,16 @@ def jacobian_aer_wrt_enu(enu_m) -> np.ndarray:
     Singular at the zenith (h = 0), where azimuth is undefined.
     """
     enu = np.asarray(enu_m, float)
+    if enu.size == 3:  # one vector: plain floats, the same operations (numpy's per-call cost)
+        e, n, u = enu.reshape(3).tolist()
+        h2 = e * e + n * n
+        h = math.sqrt(h2)
+        r2 = h2 + u * u
+        rr, inv_h2 = math.sqrt(r2), 1.0 / h2
+        inv_d = 1.0 / (r2 * h)
+        uid = u * inv_d
+        rows = [e / rr, n / rr, u / rr, n * inv_h2, -e * inv_h2, 0.0, -e * uid, -n * uid]
+        return np.array([*rows, h2 * inv_d]).reshape(*enu.shape, 3)
     e, n, u = enu[..., 0], enu[..., 1], enu[..., 2]
     h2 = e * e + n * n
     h = np.sqrt(h2)
