@@ -271,3 +271,29 @@ def test_evidence_in_the_tables_and_recording(written: Path, products: EsscanPro
     assert t["crossing_from_apogee_deg"].max() < 10.0
     s = json.loads((written / "tables" / "summary.json").read_text())
     assert "published" in s["inclination"]
+
+
+def test_crossing_burn_search_finds_the_global_minimum() -> None:
+    """The golden-section search assumes one minimum over the post-burn speed; a dense grid over
+    the whole admissible range (0, v_max] finds no lower cost anywhere in the year."""
+    from ops_replay.core.inclination import (
+        _crossing_burn_cost,
+        _crossing_burn_speed_limit,
+        crossing_true_anomaly_rad,
+    )
+
+    raan = np.radians(np.arange(0.0, 360.0, 10.0))
+    p, h = A * (1 - E * E), math.sqrt(MU * A * (1 - E * E))
+    for i_t in (0.1, 1.5):
+        got = amf_dv_m_s(A, E, ARGP, I_TO, raan, i_t * DEG, NODE_T, MU)
+        nu = crossing_true_anomaly_rad(ARGP, I_TO, raan, i_t * DEG, NODE_T)
+        r_x = p / (1 + E * np.cos(nu))
+        v_r, v_h = MU / h * E * np.sin(nu), h / r_x
+        theta = np.arccos(
+            np.clip(plane_normal(I_TO, raan) @ plane_normal(i_t * DEG, NODE_T), -1, 1)
+        )
+        hi = _crossing_burn_speed_limit(r_x, RA, MU)
+        grid = np.linspace(1e-3, 1.0, 200_001)[:, None] * hi[None, :]
+        cost = _crossing_burn_cost(grid, r_x, v_r, v_h, theta, RA, MU)
+        assert np.all(got <= np.nanmin(cost, axis=0) + 1e-6)  # m/s
+        assert np.all(got >= np.nanmin(cost, axis=0) - 1e-3)  # the grid's own resolution
