@@ -76,3 +76,38 @@ def test_filters_stay_consistent_through_the_burn(tmp_path):
     lkf = mc["filters"]["OP1"]["lkf_ca"]["after_ignition"]
     # The summary states how lkf_ca fares through the burn (model compensation copes).
     assert lkf["inside_3sigma"]["range"] is not None and lkf["pos_rms_m"] is not None
+
+
+def _dispersed_run(tmp_path, thrust_error: float, q_burn: float | None = None) -> dict:
+    """The flight with the truth's PS4 thrust off by ``thrust_error`` (the filters keep the
+    nominal), EKF only."""
+    q = "" if q_burn is None else f"ekf_q_accel_burn_m2_s3 = {q_burn!r}\n"
+    path = tmp_path / "dispersed.toml"
+    path.write_text(
+        f'extends = "{FLIGHT.as_posix()}"\nname = "dispersed"\ndescription = "PS4 thrust off"\n'
+        f"[burn]\ntruth_thrust_error_fraction = {thrust_error!r}\n"
+        f'[tracking]\nfilters = ["ekf"]\n{q}'
+    )
+    assert main(["run", str(path), "--quiet", "--out", str(tmp_path)]) == 0
+    return json.loads((tmp_path / "dispersed" / "summary.json").read_text())
+
+
+@pytest.mark.parametrize("thrust_error", [0.01, -0.01])
+def test_ekf_covers_a_one_percent_thrust_error(tmp_path, thrust_error):
+    """The EKF models the nominal thrust; the truth flies ±1 % off it (a 3σ thrust dispersion):
+    the burn's process noise must keep it consistent through the burn."""
+    s = _dispersed_run(tmp_path, thrust_error)
+    assert s["burn"]["truth_thrust_error_fraction"] == thrust_error
+    after = s["filters"]["OP1"]["ekf"]["after_ignition"]
+    for c in ("range", "az", "el"):
+        assert after["inside_3sigma"][c] >= 0.99
+    assert 1.5 <= after["nees_pos_mean"] <= 4.0
+    assert 2.6 <= after["nis_mean"] <= 3.4
+
+
+def test_a_thrust_error_is_felt_with_too_little_burn_noise(tmp_path):
+    """The same +1 % with q_burn = 1e-4 m²/s³: the EKF is overconfident (the test above can
+    fail, and the dispersion reaches the filter)."""
+    after = _dispersed_run(tmp_path, 0.01, q_burn=1e-4)["filters"]["OP1"]["ekf"]["after_ignition"]
+    assert after["inside_3sigma"]["range"] < 0.9
+    assert after["nees_pos_mean"] > 6.0

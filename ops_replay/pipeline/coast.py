@@ -150,11 +150,14 @@ def _trajectory(fr: Frame, t_s, r_ecef, v_ecef, r_eci, v_eci, model: str) -> Tra
     )
 
 
-def fly(sc: Scenario, fr: Frame, r0_eci_m, v0_eci_m_s) -> tuple[Propagation, object | None]:
+def fly(
+    sc: Scenario, fr: Frame, r0_eci_m, v0_eci_m_s, truth: bool = False
+) -> tuple[Propagation, object | None]:
     """The scenario's dynamics from a burn-out state over the whole grid: the coast and, with a
     ``[burn]`` table, the PS4 burn to cut-off and the coast to separation (issue #6,
-    :func:`ops_replay.core.powered.fly_ps4`). Returns the samples and the PoweredFlight (or
-    None)."""
+    :func:`ops_replay.core.powered.fly_ps4`). ``truth``: fly the burn's truth dispersions
+    (``burn.truth_thrust_error_fraction``, ``…isp…``) instead of the nominal. Returns the
+    samples and the PoweredFlight (or None)."""
     fm = force_model(sc, fr.earth)
     d = sc.dynamics
     if sc.burn is None:
@@ -162,11 +165,15 @@ def fly(sc: Scenario, fr: Frame, r0_eci_m, v0_eci_m_s) -> tuple[Propagation, obj
     from ..core.powered import fly_ps4
 
     b = sc.burn
+    thrust_n, isp_s = b.thrust_n, b.isp_s
+    if truth:
+        thrust_n *= 1.0 + b.truth_thrust_error_fraction
+        isp_s *= 1.0 + b.truth_isp_error_fraction
     coast = fr.t_s <= b.ignition_s + 1e-9
     c = propagate(r0_eci_m, v0_eci_m_s, fr.t_s[coast], fm, rtol=d.rtol, atol_m=d.atol_m)
     powered = fr.t_s >= b.ignition_s - 1e-9
     flight = fly_ps4(
-        c.r_eci_m[-1], c.v_eci_m_s[-1], b.ignition_s, b.thrust_n, b.isp_s, b.mass_kg,
+        c.r_eci_m[-1], c.v_eci_m_s[-1], b.ignition_s, thrust_n, isp_s, b.mass_kg,
         fr.earth.a_m + b.target_apogee_height_km * 1e3, b.separation_s, fr.t_s[powered], fm,
         rtol=d.rtol, atol_m=d.atol_m,
     )  # fmt: skip
@@ -176,8 +183,9 @@ def fly(sc: Scenario, fr: Frame, r0_eci_m, v0_eci_m_s) -> tuple[Propagation, obj
 
 
 def propagate_truth(sc: Scenario, fr: Frame) -> tuple[Propagation, object | None]:
-    """The simulation's truth: :func:`fly` from the scenario's burn-out state."""
-    return fly(sc, fr, fr.r0_eci_m, fr.v0_eci_m_s)
+    """The simulation's truth: :func:`fly` from the scenario's burn-out state, with the burn's
+    truth dispersions."""
+    return fly(sc, fr, fr.r0_eci_m, fr.v0_eci_m_s, truth=True)
 
 
 def extrapolate(
@@ -521,6 +529,9 @@ def burn_summary(sc: Scenario, fr: Frame, flight) -> dict:
         "cutoff": elements(flight.elements_cutoff),
         "separation": elements(flight.elements_separation),
         "reconstruction": "PS4 thrust, Isp, mass and target apogee are reconstructed inputs",
+        # what the simulated truth flies that the filters do not know (0: none)
+        "truth_thrust_error_fraction": sc.burn.truth_thrust_error_fraction,
+        "truth_isp_error_fraction": sc.burn.truth_isp_error_fraction,
     }
 
 

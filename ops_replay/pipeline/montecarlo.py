@@ -114,10 +114,13 @@ def run_montecarlo(sc: Scenario, n_runs: int, progress=None) -> tuple[dict, dict
         raise OutputError(f"{sc.path}: montecarlo needs a [tracking] table")
     tick = progress or (lambda _label: None)
     fr = coast.liftoff_frame(sc)
-    truth_prop, flight = coast.propagate_truth(sc, fr)
+    truth_prop, _ = coast.propagate_truth(sc, fr)
     truth = coast.trajectory_from_eci(
         fr, fr.t_s, truth_prop.r_eci_m, truth_prop.v_eci_m_s, truth_prop.model.name
     )
+    # what the filters may know, as in a single run: the nominal trajectory (model
+    # compensation) and the nominal burn (the EKF's thrust model) — not the truth's dispersions
+    nominal, flight = coast.nominal_trajectory(sc, fr)
     tracks = coast.station_tracks(sc, fr)
     looks, windows = coast.station_geometry(sc, fr, coast.DenseEcef.of(truth), truth, tracks)
     tick("geometry")
@@ -132,7 +135,7 @@ def run_montecarlo(sc: Scenario, n_runs: int, progress=None) -> tuple[dict, dict
             sc,
             fr,
             rp,
-            truth,
+            nominal,
             src[int(rp.idx[0])],
             sc.tracking.filters,
             use_filterpy=False,

@@ -283,6 +283,12 @@ class Burn(_Model):
     mass_kg: Annotated[Number, Field(gt=0)]
     target_apogee_height_km: Annotated[Number, Field(gt=0)]
     separation_s: Number
+    # A dispersion only the simulated truth flies (training, what-if): its thrust is
+    # thrust_n × (1 + truth_thrust_error_fraction) and its Isp isp_s × (1 + …). The nominal
+    # trajectory, the EKF's thrust model and the reported (nominal) cut-off keep the nominal
+    # values, as a real range's would; the truth's own cut-off follows from its guidance.
+    truth_thrust_error_fraction: Annotated[Number, Field(ge=-0.2, le=0.2)] = 0.0
+    truth_isp_error_fraction: Annotated[Number, Field(ge=-0.2, le=0.2)] = 0.0
 
     @field_validator("separation_s")
     @classmethod
@@ -521,7 +527,16 @@ class Tracking(_Model):
     NIS runs into the hundreds there, the gate rejects every later measurement and the track is
     lost. Ungated (the default) it shows the degradation the paper reports and recovers."""
     ekf_q_accel_m2_s3: Annotated[Number, Field(ge=0)]
-    ekf_q_accel_burn_m2_s3: Annotated[Number, Field(ge=0)] = 1e-4
+    ekf_q_accel_burn_m2_s3: Annotated[Number, Field(ge=0)] = 3e-2
+    """White acceleration PSD the EKF adds while it models the burn, for what the nominal
+    thrust profile misses. 3e-2 m²/s³ covers a thrust-level error of ±1 % (a 3σ dispersion of a
+    liquid upper stage): the unmodelled acceleration is 0.01 F/m, 0.031 m/s² at ignition to
+    0.063 m/s² at cut-off, and a bias δa is matched by white noise of PSD q ≈ δa² τ over the
+    filter's memory τ of a few seconds (0.063² × 8 s ≈ 3e-2). Measured on OP1 through the burn
+    (``tests/test_flight.py``): with the truth's thrust ±1 % off, inside ±3σ ≥ 0.99 in every
+    channel and position NEES 2.0–2.7; with the nominal thrust, NEES 2.1 (slightly
+    conservative). The first choice, 1e-4, left a ±1 % error at 0.45–0.49 inside in range and
+    NEES 12–16."""
     """While a [burn] fires, the EKF models the nominal thrust and adds this white acceleration
     noise for what the nominal profile misses (thrust and mass-flow dispersions)."""
     overrides: dict[str, RadarOverride] = {}
