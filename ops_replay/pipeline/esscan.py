@@ -23,7 +23,7 @@ import math
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass
-from datetime import UTC, datetime, timedelta
+from datetime import UTC, date, datetime, timedelta
 from typing import Any
 
 import numpy as np
@@ -62,7 +62,6 @@ from . import study_executor
 DEG = math.pi / 180.0
 NS = 1_000_000_000
 DAY_NS = 86_400 * NS
-EPOCH = datetime(1970, 1, 1, tzinfo=UTC)
 _DAYS_PER_PROGRESS_STEP = 30
 
 
@@ -606,10 +605,9 @@ def _window_rows(table: WindowTable, dates: list[str]) -> list[dict[str, Any]]:
     return rows
 
 
-def _cyclic_day_offset(a_ns: int, b_ns: int) -> float:
-    """a − b in days, wrapped to (−182.6, 182.6] (the favourable periods wrap the year)."""
-    d = (a_ns - b_ns) / DAY_NS
-    return (d + 182.625) % 365.25 - 182.625
+def _cyclic_days(a: date, b: date) -> int:
+    """a − b in days, wrapped to [−182, 183) (the favourable periods wrap the year)."""
+    return ((a - b).days + 182) % 365 - 182
 
 
 def _model_rows(inc: InclinationPenalty, model: str) -> list[dict[str, Any]]:
@@ -649,7 +647,7 @@ def _published_rows(
     """The paper's figures (``spec.published``) against every model's, with the scenario's
     tolerances."""
     pub = spec.published
-    year = datetime(1970, 1, 1, tzinfo=UTC) + timedelta(seconds=int(inc.day_utc_ns[0]) // NS)
+    year = date.fromisoformat(_date(inc.day_utc_ns[0])).year
     out: list[dict[str, Any]] = []
 
     def row(target: float, figure: str, paper: Any, tol: str, values: dict, holds: dict) -> None:
@@ -699,13 +697,7 @@ def _published_rows(
             {m: int(g["max_at"][5:7]) in pub.peak_months for m, g in got.items()},
         )
         for end, paper_md in zip(("start", "end"), pub.favourable_periods[k], strict=True):
-            paper_ns = (
-                int(
-                    (datetime(year.year, int(paper_md[:2]), int(paper_md[3:]), tzinfo=UTC) - EPOCH)
-                    / timedelta(microseconds=1)
-                )
-                * 1000
-            )
+            paper_day = date(year, int(paper_md[:2]), int(paper_md[3:]))
             values, holds = {}, {}
             for m, g in got.items():
                 runs = g["favourable_periods"]
@@ -714,14 +706,8 @@ def _published_rows(
                     continue
                 day = runs[0][0 if end == "start" else 1]
                 values[m] = day
-                d_ns = (
-                    int(
-                        (datetime.fromisoformat(day).replace(tzinfo=UTC) - EPOCH)
-                        / timedelta(microseconds=1)
-                    )
-                    * 1000
-                )
-                holds[m] = abs(_cyclic_day_offset(d_ns, paper_ns)) <= pub.favourable_tolerance_days
+                off = _cyclic_days(date.fromisoformat(day), paper_day)
+                holds[m] = abs(off) <= pub.favourable_tolerance_days
             row(
                 t,
                 f"favourable_{end}",
