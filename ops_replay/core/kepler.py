@@ -7,6 +7,7 @@ Alg. 2 KepEqtnE. Angles in radians, SI units.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -50,30 +51,25 @@ def elements_from_state(r_m, v_m_s, mu: float = MU_EARTH_M3_S2) -> Elements:
     e = float(np.linalg.norm(ev))
     energy = vn2 / 2.0 - mu / rn
     a = -mu / (2.0 * energy) if abs(e - 1.0) > 1e-12 else np.inf
-    inc = float(np.arccos(np.clip(h[2] / hn, -1.0, 1.0)))
+    # Angles by atan2 of (sine, cosine) pairs, not Alg. 9's arccos with quadrant checks: the
+    # same angles, but accurate to round-off near 0 and π, where arccos loses half the digits.
     small = 1e-11
-    if nn > small * hn:
-        raan = float(np.arccos(np.clip(node[0] / nn, -1.0, 1.0)))
-        if node[1] < 0.0:
-            raan = TWO_PI - raan
-    else:
-        raan = 0.0
+    h_hat = h / hn
+    inc = float(np.arctan2(math.hypot(h[0], h[1]), h[2]))
+    equatorial = nn <= small * hn
+    raan = 0.0 if equatorial else float(np.arctan2(node[1], node[0]) % TWO_PI)
+    ref = np.array([1.0, 0.0, 0.0]) if equatorial else node / nn
+
+    def angle_from_ref(u: np.ndarray) -> float:
+        """The angle from ``ref`` to ``u`` in the orbit plane, in the sense of motion."""
+        return float(np.arctan2(np.cross(ref, u) @ h_hat, ref @ u) % TWO_PI)
+
     if e > small:
-        ref = node / nn if nn > small * hn else np.array([1.0, 0.0, 0.0])
-        argp = float(np.arccos(np.clip(ref @ ev / e, -1.0, 1.0)))
-        if (nn > small * hn and ev[2] < 0.0) or (
-            nn <= small * hn and np.cross(ref, ev)[2] * h[2] < 0
-        ):
-            argp = TWO_PI - argp
-        nu = float(np.arccos(np.clip(ev @ r / (e * rn), -1.0, 1.0)))
-        if r @ v < 0.0:
-            nu = TWO_PI - nu
+        argp = angle_from_ref(ev)
+        nu = float(np.arctan2(np.cross(ev, r) @ h_hat, ev @ r) % TWO_PI)
     else:
         argp = 0.0
-        ref = node / nn if nn > small * hn else np.array([1.0, 0.0, 0.0])
-        nu = float(np.arccos(np.clip(ref @ r / rn, -1.0, 1.0)))
-        if np.cross(ref, r) @ h < 0.0:
-            nu = TWO_PI - nu
+        nu = angle_from_ref(r)
     return Elements(float(a), e, inc, raan, argp, nu)
 
 

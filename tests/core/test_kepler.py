@@ -158,16 +158,15 @@ def test_elements_state_elements_round_trip(rp, e, i, raan, argp, nu):
 @pytest.mark.parametrize("which", ["raan", "argp", "nu"])
 @pytest.mark.parametrize("value", [0.0, 1e-9, math.pi, math.pi - 1e-9, TWO_PI - 1e-9])
 def test_round_trip_at_arccos_singular_angles(which, value):
-    """Documents the precision of RV2COE's arccos at 0 and π: ≤ 3e-8 rad (sqrt(2 eps) = 2.1e-8
-    rad). At the apogee of a GTO-like orbit that is 1 m; an atan2 form would give ~1e-15 rad.
-    The product only reports the end-of-coast elements, where this does not matter."""
+    """RV2COE's angles at 0 and π to round-off: the atan2 forms give ≤ 1e-13 rad, where Alg. 9's
+    arccos kept only √(2ε) ≈ 2.1e-8 rad (1 m at the apogee of a GTO-like orbit)."""
     kw = {"raan": 0.7, "argp": 2.1, "nu": 4.0, which: value}
     el = kepler.Elements(24_371e3, 0.73, math.radians(19.2), kw["raan"], kw["argp"], kw["nu"])
     r, v = kepler.state_from_elements(el)
     back = kepler.elements_from_state(r, v)
     got = {"raan": back.raan_rad, "argp": back.argp_rad, "nu": back.nu_rad}
     for k, want in kw.items():
-        assert abs(wrap(got[k] - want)) <= 3e-8  # rad
+        assert abs(wrap(got[k] - want)) <= 1e-13  # rad
 
 
 def test_circular_and_equatorial_conventions():
@@ -354,3 +353,16 @@ def test_kepler_universal_hyperbola_conserves_energy_and_momentum():
     r_fw, _ = kepler.kepler_universal(r_in, v_in, [86400.0, 2 * 86400.0])
     assert np.linalg.norm(r_fw[0] - r0) <= ONE_MM  # measured 1.6e-6 m
     assert np.linalg.norm(r_fw[1] - r[300]) <= ONE_MM
+
+
+@pytest.mark.parametrize(
+    ("i_rad", "argp_rad", "nu_rad"),
+    [(1e-7, 0.3, 1e-7), (math.pi - 1e-7, 1e-7, 2.0), (0.4, math.pi - 1e-8, math.pi + 1e-8)],
+)
+def test_elements_near_0_and_pi_to_round_off(i_rad, argp_rad, nu_rad):
+    """Angles near 0 and π come back to ~1e-15 rad (arccos of a cosine there would keep only
+    ~1e-8 rad: cos θ ≈ 1 − θ²/2 cannot resolve θ below √ε)."""
+    el = kepler.Elements(7.0e6, 0.1, i_rad, 1.0, argp_rad, nu_rad)
+    back = kepler.elements_from_state(*kepler.state_from_elements(el))
+    for got, want in ((back.i_rad, i_rad), (back.argp_rad, argp_rad), (back.nu_rad, nu_rad)):
+        assert abs(got - want) < 1e-13
