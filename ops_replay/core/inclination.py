@@ -31,7 +31,7 @@ the orbit is then circularised at its apogee.
   season as the target rises, as the paper's Figs 10–11 and Table 3 show.
   (Impulsive; the real three-burn AMF strategy spreads the ΔV over apogees 2, 4 and 6.)
 
-``crossing_rotation_then_circularise`` (for comparison; session 1's reading of the issue): at
+``crossing_rotation_then_circularise`` (for comparison; a narrower reading of the same words): at
 the crossing the velocity is only rotated about r̂ through θ, ΔV₁ = 2 v_h sin(θ/2) (Vallado
 Eq. 6-20, flight-path angle kept, orbit shape unchanged), then circularised at apogee,
 ΔV₂ = √(μ/r_a) − v_a (Vallado Eq. 6-4). Almost a function of θ alone (see below).
