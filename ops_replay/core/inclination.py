@@ -180,7 +180,8 @@ def _crossing_burn_speed_limit(r_x, big_r: float, mu_m3_s2: float):
 
 def _crossing_burn_dv(r_x, v_r, v_h, theta, big_r: float, mu_m3_s2: float) -> np.ndarray:
     """min over v_h1 ∈ (0, v_max] by golden-section search (Press et al., Numerical Recipes
-    3rd ed. §10.2), all launch dates at once; 90 steps shrink the bracket by 0.618⁹⁰ ≈ 1e-19."""
+    3rd ed. §10.2), all launch dates at once: one new cost per step, the other interior point
+    kept; 90 steps shrink the bracket by 0.618⁹⁰ ≈ 1e-19."""
     hi = _crossing_burn_speed_limit(r_x, big_r, mu_m3_s2)
     lo = 0.5 * np.minimum(v_h, hi)  # the optimum lies near the circular speed, far above this
 
@@ -191,13 +192,12 @@ def _crossing_burn_dv(r_x, v_r, v_h, theta, big_r: float, mu_m3_s2: float) -> np
     c, d = b - _GOLDEN * (b - a), a + _GOLDEN * (b - a)
     fc, fd = f(c), f(d)
     for _ in range(90):
-        left = fc <= fd
-        b = np.where(left, d, b)
-        a = np.where(left, a, c)
-        c_new = b - _GOLDEN * (b - a)
-        d_new = a + _GOLDEN * (b - a)
-        c, d = c_new, d_new
-        fc, fd = f(c), f(d)
+        left = fc <= fd  # the minimum is in [a, d]: d ← c, and a new c; else in [c, b]
+        a, b = np.where(left, a, c), np.where(left, d, b)
+        new = np.where(left, b - _GOLDEN * (b - a), a + _GOLDEN * (b - a))
+        f_new = f(new)
+        c, d = np.where(left, new, d), np.where(left, c, new)
+        fc, fd = np.where(left, f_new, fd), np.where(left, fc, f_new)
     x = 0.5 * (a + b)
     # the bracket's upper end is a valid candidate too (the optimum may sit at v_max)
     return np.fmin(f(x), f(hi))
