@@ -617,8 +617,8 @@ def _model_rows(inc: InclinationPenalty, model: str) -> list[dict[str, Any]]:
     for k, i_rad in enumerate(inc.target_inclinations_rad):
         pen = pens[k]
         j = int(np.nanargmax(pen))
-        runs = cyclic_runs(np.nan_to_num(pen, nan=1.0) < 0.0)
-        n_fav = int(np.sum(np.nan_to_num(pen, nan=1.0) < 0.0))
+        gain = np.nan_to_num(pen, nan=1.0) < 0.0
+        runs, n_fav = cyclic_runs(gain), int(gain.sum())
         rows.append(
             {
                 "target_inc_deg": round(math.degrees(i_rad), 3),
@@ -662,31 +662,35 @@ def _published_rows(
             }
         )
 
+    def within(target: float, figure: str, paper: float, tol: float, text: str, values: dict):
+        row(
+            target,
+            figure,
+            paper,
+            text,
+            values,
+            {m: abs(v - paper) <= tol for m, v in values.items()},
+        )
+
     for k, i_rad in enumerate(inc.target_inclinations_rad):
         t = round(math.degrees(i_rad), 3)
-        dv_p, kg_p = pub.max_dv_penalty_m_s[k], pub.max_prop_penalty_kg[k]
         got = {m: r[k] for m, r in models.items()}
-        row(
+        dv_p = pub.max_dv_penalty_m_s[k]
+        within(
             t,
             "max_dv_penalty_m_s",
             dv_p,
+            pub.dv_tolerance_fraction * dv_p,
             f"±{pub.dv_tolerance_fraction:.0%}",
             {m: g["max_dv_penalty_m_s"] for m, g in got.items()},
-            {
-                m: abs(g["max_dv_penalty_m_s"] - dv_p) <= pub.dv_tolerance_fraction * dv_p
-                for m, g in got.items()
-            },
         )
-        row(
+        within(
             t,
             "max_prop_penalty_kg",
-            kg_p,
+            pub.max_prop_penalty_kg[k],
+            pub.prop_tolerance_kg,
             f"±{pub.prop_tolerance_kg} kg",
             {m: g["max_prop_penalty_kg"] for m, g in got.items()},
-            {
-                m: abs(g["max_prop_penalty_kg"] - kg_p) <= pub.prop_tolerance_kg
-                for m, g in got.items()
-            },
         )
         row(
             t,
@@ -696,41 +700,30 @@ def _published_rows(
             {m: g["max_at"] for m, g in got.items()},
             {m: int(g["max_at"][5:7]) in pub.peak_months for m, g in got.items()},
         )
-        for end, paper_md in zip(("start", "end"), pub.favourable_periods[k], strict=True):
+        for end, paper_md in zip((0, 1), pub.favourable_periods[k], strict=True):
             paper_day = date(year, int(paper_md[:2]), int(paper_md[3:]))
-            values, holds = {}, {}
-            for m, g in got.items():
-                runs = g["favourable_periods"]
-                if len(runs) != 1:
-                    values[m], holds[m] = runs, False
-                    continue
-                day = runs[0][0 if end == "start" else 1]
-                values[m] = day
-                off = _cyclic_days(date.fromisoformat(day), paper_day)
-                holds[m] = abs(off) <= pub.favourable_tolerance_days
-            row(
-                t,
-                f"favourable_{end}",
-                paper_md,
-                f"±{pub.favourable_tolerance_days:g} days; one period",
-                values,
-                holds,
-            )
+            # one period, its edge within the tolerance (cyclic: a period may start in December)
+            values = {m: g["favourable_periods"] for m, g in got.items()}
+            values = {m: v[0][end] if len(v) == 1 else v for m, v in values.items()}
+            holds = {
+                m: isinstance(v, str)
+                and abs(_cyclic_days(date.fromisoformat(v), paper_day))
+                <= pub.favourable_tolerance_days
+                for m, v in values.items()
+            }
+            text = f"±{pub.favourable_tolerance_days:g} days; one period"
+            row(t, ("favourable_start", "favourable_end")[end], paper_md, text, values, holds)
         if abs(t - pub.net_life_extension_target_deg) < 1e-9:
             ext = float(inc.life_extension_months[k])
-            values = {
-                m: _f(ext - g["max_prop_penalty_kg"] / spec.station_keeping_kg_per_month, 2)
-                for m, g in got.items()
-            }
-            row(
+            within(
                 t,
                 "net_life_extension_months",
                 pub.net_life_extension_months,
+                pub.net_life_tolerance_months,
                 f"±{pub.net_life_tolerance_months} months",
-                values,
                 {
-                    m: abs(v - pub.net_life_extension_months) <= pub.net_life_tolerance_months
-                    for m, v in values.items()
+                    m: _f(ext - g["max_prop_penalty_kg"] / spec.station_keeping_kg_per_month, 2)
+                    for m, g in got.items()
                 },
             )
     return out
