@@ -392,15 +392,16 @@ def _paper_favourable_days(p: EsscanProducts, target_deg: float) -> np.ndarray:
     }
     if len(ends) != 2:
         return np.zeros(0, dtype=np.int64)
-    md = np.array(
+    # "MM-DD" strings order like the dates they name within a year
+    key = np.array(
         [
-            (d.astype("datetime64[D]").item().month, d.astype("datetime64[D]").item().day)
-            for d in p.inclination.day_utc_ns.astype("datetime64[ns]")
+            d[5:]
+            for d in np.datetime_as_string(
+                p.inclination.day_utc_ns.astype("datetime64[ns]"), unit="D"
+            )
         ]
     )
-    key = md[:, 0] * 100 + md[:, 1]
-    a = int(ends["favourable_start"].replace("-", ""))
-    b = int(ends["favourable_end"].replace("-", ""))
+    a, b = ends["favourable_start"], ends["favourable_end"]
     inside = (key >= a) & (key <= b) if a <= b else (key >= a) | (key <= b)
     return np.flatnonzero(inside)
 
