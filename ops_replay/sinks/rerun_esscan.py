@@ -46,14 +46,12 @@ Entity paths (tests rely on them)::
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
 from ..products.esscan import CaseProfile, EsscanProducts
-from .rerun_sink import APPLICATION_ID, recording_id
+from .rerun_sink import APPLICATION_ID, recording_id, recording_writer
 
 __all__ = ["DAY_OF_YEAR", "TIME_SINCE_INJECTION", "blueprint", "write_recording"]
 
@@ -568,18 +566,6 @@ def blueprint(p: EsscanProducts) -> rrb.Blueprint:
     )
 
 
-def write_recording(
-    p: EsscanProducts, rrd_path: Path, *, viewer: str | None = None, port: int = 9876
-) -> Path:
-    """Write ``p`` to ``rrd_path`` (blueprint embedded); ``viewer`` "spawn"/"serve" as the PSLV
-    sink (loopback only), after the file is complete."""
-    from .rerun_sink import write_streams
-
-    return write_streams(
-        lambda: _new_stream(p),
-        lambda rec: _send_all(rec, p),
-        blueprint(p),
-        rrd_path,
-        viewer=viewer,
-        port=port,
-    )
+write_recording = recording_writer(_new_stream, _send_all, blueprint)
+"""Write the products to ``rrd_path`` (blueprint embedded); ``viewer`` "spawn"/"serve" as the
+PSLV sink (loopback only), after the file is complete."""

@@ -34,14 +34,19 @@ Entity paths (tests rely on them)::
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
 from ..products.pslv_window import EVENTS, ShipPlacement, WindowProducts
-from .rerun_sink import APPLICATION_ID, FLIGHT_TIME, recording_id, split_at_antimeridian
+from .rerun_sink import (
+    APPLICATION_ID,
+    FLIGHT_TIME,
+    recording_id,
+    recording_writer,
+    split_at_antimeridian,
+)
 
 __all__ = ["LAUNCH_DAY", "blueprint", "coverage_circle", "heatmap_rgb", "write_recording"]
 
@@ -408,18 +413,6 @@ def blueprint(p: WindowProducts) -> rrb.Blueprint:
     )
 
 
-def write_recording(
-    p: WindowProducts, rrd_path: Path, *, viewer: str | None = None, port: int = 9876
-) -> Path:
-    """Write ``p`` to ``rrd_path`` (blueprint embedded); ``viewer`` "spawn"/"serve" as the PSLV
-    sink (loopback only), after the file is complete."""
-    from .rerun_sink import write_streams
-
-    return write_streams(
-        lambda: _new_stream(p),
-        lambda rec: _send_all(rec, p),
-        blueprint(p),
-        rrd_path,
-        viewer=viewer,
-        port=port,
-    )
+write_recording = recording_writer(_new_stream, _send_all, blueprint)
+"""Write the products to ``rrd_path`` (blueprint embedded); ``viewer`` "spawn"/"serve" as the
+PSLV sink (loopback only), after the file is complete."""

@@ -103,6 +103,7 @@ import time
 import uuid
 from collections.abc import Callable, Iterable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import rerun as rr
@@ -1468,20 +1469,29 @@ def write_streams(
     return rrd_path
 
 
-def write_recording(
-    products: CoastProducts,
-    rrd_path: Path,
-    *,
-    viewer: str | None = None,
-    port: int = 9876,
-) -> Path:
-    """Write ``products`` to ``rrd_path`` (default blueprint embedded) and return the path;
-    ``viewer`` as :func:`write_streams` (``None``, ``"spawn"`` or ``"serve"``, loopback only)."""
-    return write_streams(
-        lambda: _new_stream(products.info),
-        lambda rec: _send_all(rec, products),
-        blueprint(products),
-        rrd_path,
-        viewer=viewer,
-        port=port,
-    )
+def recording_writer(
+    new_stream: Callable[[Any], rr.RecordingStream],
+    send_all: Callable[[rr.RecordingStream, Any], None],
+    blueprint_of: Callable[[Any], rrb.Blueprint],
+) -> Callable[..., Path]:
+    """A study's ``write_recording(products, rrd_path, *, viewer=None, port=9876)``: a fresh
+    stream for the products, their content sent through it and their blueprint embedded, by
+    :func:`write_streams` (``viewer`` ``None``, ``"spawn"`` or ``"serve"``, loopback only)."""
+
+    def write_recording(
+        products: Any, rrd_path: Path, *, viewer: str | None = None, port: int = 9876
+    ) -> Path:
+        return write_streams(
+            lambda: new_stream(products),
+            lambda rec: send_all(rec, products),
+            blueprint_of(products),
+            rrd_path,
+            viewer=viewer,
+            port=port,
+        )
+
+    return write_recording
+
+
+write_recording = recording_writer(lambda p: _new_stream(p.info), _send_all, blueprint)
+"""Write coast products to ``rrd_path`` (default blueprint embedded) and return the path."""
