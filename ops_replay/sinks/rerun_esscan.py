@@ -116,6 +116,11 @@ def _series(rec, entity: str, index: Index, values, name: str, color) -> None:
     )
 
 
+def _inc_tag(i_rad: float) -> str:
+    """An inclination as an entity-path part: 1.5° → "1_5"."""
+    return f"{np.degrees(i_rad):.1f}".replace(".", "_")
+
+
 def _t_idx(t_s: np.ndarray) -> Index:
     ns = np.round(np.asarray(t_s, float) * 1e9).astype(np.int64)
     return (TIME_SINCE_INJECTION, "duration", ns.astype("timedelta64[ns]"))
@@ -343,7 +348,7 @@ def _log_year(rec: rr.RecordingStream, p: EsscanProducts) -> None:
         )
     inc = p.inclination
     for k, i_rad in enumerate(inc.target_inclinations_rad):
-        tag = f"{np.degrees(i_rad):.1f}".replace(".", "_")
+        tag = _inc_tag(i_rad)
         color = _color(k)
         _series(
             rec,
@@ -420,7 +425,7 @@ def _log_inclination_evidence(rec: rr.RecordingStream, p: EsscanProducts, idx: I
         deg = float(np.degrees(i_rad))
         _series(
             rec,
-            f"/year/crossing_from_apogee_deg/{deg:.1f}".replace(".", "_"),
+            f"/year/crossing_from_apogee_deg/{_inc_tag(i_rad)}",
             idx,
             np.degrees(inc.crossing_from_apogee_rad[k]),
             f"transfer/target plane crossing from apogee, {deg:.1f}° (deg)",
@@ -430,7 +435,7 @@ def _log_inclination_evidence(rec: rr.RecordingStream, p: EsscanProducts, idx: I
     for m, (model, pens) in enumerate(sorted(inc.model_dv_penalty_m_s.items())):
         for k, i_rad in enumerate(inc.target_inclinations_rad):
             deg = float(np.degrees(i_rad))
-            tag = f"{deg:.1f}".replace(".", "_")
+            tag = _inc_tag(i_rad)
             _series(
                 rec,
                 f"/year/dv_penalty_by_model/{model}/{tag}",
@@ -446,7 +451,7 @@ def _log_inclination_evidence(rec: rr.RecordingStream, p: EsscanProducts, idx: I
             continue
         line = np.full(n, np.nan)
         line[days] = 0.0
-        tag = f"{deg:.1f}".replace(".", "_")
+        tag = _inc_tag(i_rad)
         _series(
             rec,
             f"/year/dv_penalty_m_s/paper_favourable_{tag}",
