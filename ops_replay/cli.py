@@ -191,6 +191,22 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--check", action="store_true", help="check the scenario's [expect] bounds")
     rep.set_defaults(handler=_cmd_replay)
 
+    check = commands.add_parser(
+        "viewer-check",
+        help="open recordings in a headless Rerun viewer and check every tab: no view empty, "
+        "none with a warning; screenshots of each tab",
+    )
+    check.add_argument("recordings", nargs="+", metavar="FILE.rrd", help="recordings to check")
+    check.add_argument(
+        "--screens",
+        default=None,
+        metavar="DIR",
+        help="where the PNG of each tab and report.json go (default: screens/ beside the "
+        "first recording)",
+    )
+    check.add_argument("--quiet", action="store_true", help="print nothing but failures")
+    check.set_defaults(handler=_cmd_viewer_check)
+
     validate = commands.add_parser("validate", help="check a scenario file and exit")
     validate.add_argument("scenario", metavar="SCENARIO", help="scenario TOML file")
     validate.set_defaults(handler=_cmd_validate)
@@ -207,6 +223,26 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         f"{args.scenario}: valid (schema {scenario.schema_version}, study {scenario.study}{extra})"
     )
     return 0
+
+
+def _cmd_viewer_check(args: argparse.Namespace) -> int:
+    from ops_replay.sinks.rerun import viewer_check
+
+    paths = [Path(p) for p in args.recordings]
+    screens = Path(args.screens) if args.screens else paths[0].parent / "screens"
+    report = viewer_check.check_recordings(paths, screens, progress=None if args.quiet else print)
+    failures = report.failures()
+    for line in failures:
+        _say(line)
+    n_pages = sum(len(r.pages) for r in report.recordings)
+    n_views = sum(len(p.views) for r in report.recordings for p in r.pages)
+    if not args.quiet or failures:
+        print(
+            f"viewer check: {len(report.recordings)} recordings, {n_pages} tabs, {n_views} views "
+            f"in {report.seconds:.0f} s: {len(failures) or 'no'} failures; screenshots in "
+            f"{screens}/"
+        )
+    return 1 if failures else 0
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
