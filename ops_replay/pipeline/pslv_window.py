@@ -433,6 +433,7 @@ def place_ships(
                 sees_every_day=sees,
                 meets_constraints=ok and sees,
                 track=track,
+                box_deg=(term.lat_min_deg, term.lat_max_deg, term.lon_min_deg, term.lon_max_deg),
             )
         )
     return out

@@ -114,6 +114,9 @@ class ShipPlacement:
     sees_every_day: bool  # the chosen candidate sees all its events above the mask every day
     meets_constraints: bool  # that, and the ships' max separation (when given)
     track: np.ndarray | None = None  # (D,) candidate per day when the ship repositions
+    # The scenario's ocean box (lat_min, lat_max, lon_min, lon_max) in degrees; lon_max < lon_min:
+    # eastwards through 180°. None when not known (products built without a scenario).
+    box_deg: tuple[float, float, float, float] | None = None
 
     def index_on_day(self, day_index: int) -> int:
         """The candidate the ship sits on during that launch day."""

@@ -38,7 +38,7 @@ import rerun.blueprint as rrb
 from ...core.constants import WGS84
 from ...core.ground_track import split_at_antimeridian
 from ...products import CoastProducts, RunInfo, StationTrack, Window
-from . import paths, style, tracking
+from . import coastlines, paths, style, tracking
 from .stream import (
     FLIGHT_TIME,
     flight_series,
@@ -313,6 +313,7 @@ def send_all(rec: rr.RecordingStream, products: CoastProducts) -> None:
     _log_truth(rec, products)
     _log_extrapolation_tracks(rec, products)
     _log_map(rec, products)
+    coastlines.log_coastlines(rec)
     _log_flight_series(rec, products)
     _log_extrapolation_errors(rec, products)
     _log_look_angles(rec, products)

@@ -14,6 +14,7 @@ Coast (``pslv_coast``; the 3-D world is ECEF in metres)::
     /world/truth/vehicle                           Points3D, one row per truth sample
     /world/extrapolation/{chain}/{model}/track     static LineStrips3D
     /map/ground_track                              static GeoLineStrings (split at ±180°)
+    /map/coastlines                                static GeoLineStrings: Natural Earth 1:110m
     /map/stations/{ID}                             GeoPoints (static unless it moves)
     /map/vehicle                                   GeoPoints, one row per truth sample
     /series/altitude_km, /series/inertial_speed_m_s          Scalars
@@ -36,7 +37,8 @@ Radar tracking in the coast recording (``{S}`` a radar station, ``{F}`` a filter
 
 ESSCAN (``kalpana1_window``): ``/cases/{label}/…``, ``/world/earth``, ``/world/{label}/…``,
 ``/year/…``, ``/notes``. PSLV launch window (``pslv_window``): ``/map/…``, ``/heatmap/{event}``,
-``/days/…``, ``/world/…``, ``/notes``. Monte Carlo: ``/montecarlo/{S}/{F}/{nis|nees_pos|nees}``.
+``/days/…``, ``/world/…``, ``/notes`` (its map also ``/map/coastlines`` and
+``/map/ships/{ship}/box``, the ocean box). Monte Carlo: ``/montecarlo/{S}/{F}/{nis|nees_pos|nees}``.
 Each study's module docstring says what each entity holds.
 """
 
@@ -47,6 +49,8 @@ from __future__ import annotations
 WORLD = "/world"
 EARTH = "/world/earth"
 MAP = "/map"
+COASTLINES = "/map/coastlines"
+"""Offline map background: Natural Earth 1:110m coastlines (:mod:`.coastlines`)."""
 NOTES = "/notes"
 
 SCENARIO_PROPERTY = "scenario"
@@ -309,6 +313,11 @@ def ship(name: str) -> str:
 
 def ship_track(name: str) -> str:
     return f"{ship(name)}/track"
+
+
+def ship_box(name: str) -> str:
+    """The ocean box the ship may sit in (closed GeoLineStrings)."""
+    return f"{ship(name)}/box"
 
 
 def ship_coverage(name: str, event: str) -> str:

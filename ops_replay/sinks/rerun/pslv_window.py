@@ -40,7 +40,7 @@ import rerun.blueprint as rrb
 from ...core.ground_track import split_at_antimeridian
 from ...core.ship_placement import coverage_circle
 from ...products.pslv_window import EVENTS, ShipPlacement, WindowProducts
-from . import paths, style
+from . import coastlines, paths, style
 from .stream import (
     FLIGHT_TIME,
     duration_column,
@@ -293,6 +293,7 @@ def _log_notes(rec: rr.RecordingStream, p: WindowProducts) -> None:
 def send_all(rec: rr.RecordingStream, p: WindowProducts) -> None:
     send_recording_name(rec, p.info)
     _log_map(rec, p)
+    coastlines.log_window_map(rec, p, _ship_color)
     _log_heatmaps(rec, p)
     _log_days(rec, p)
     _log_world(rec, p)
