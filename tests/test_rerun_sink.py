@@ -89,6 +89,7 @@ def expected_paths(p: CoastProducts) -> set[str]:
         "/world/truth/track",
         "/world/truth/vehicle",
         "/map/ground_track",
+        "/map/coastlines",
         "/map/vehicle",
         "/series/altitude_km",
         "/series/inertial_speed_m_s",

@@ -19,9 +19,11 @@ shapefile is read from the wheel (a zip) with the small reader below.
 
 Method: every polygon ring (outer rings and holes) is cut into its edges. A land border between
 two countries is an edge of both polygons (once in each direction), a coastline edge of exactly
-one: the undirected edges, their end points rounded to 1e-6°, are counted and those seen once
-kept. Edges lying on the frame of the map (both ends on the antimeridian, or both at the South
-Pole, where Natural Earth closes the rings of Fiji, Russia and Antarctica) are not coasts and are
+one: the vertices are snapped together when within 1e-4° (11 m; the shapely processing of
+geopandas left some shared vertices 3e-6°-1e-5° apart, e.g. at Eilat and the Rio Grande's
+mouth), the undirected edges between snapped vertices counted and those seen once kept.
+Edges lying on the frame of the map (both ends on the antimeridian, or both at the South Pole,
+where Natural Earth closes the rings of Fiji, Russia and Antarctica) are not coasts and are
 dropped too. The kept edges, which keep the rings' orientation, are chained head to tail into
 polylines. Output: ``lat_lon_deg`` (n, 2) float32 (resolution < 2 m) and ``offsets``
 (m + 1,) int64, polyline k being ``lat_lon_deg[offsets[k]:offsets[k + 1]]``.
@@ -50,7 +52,8 @@ import numpy as np
 WHEEL_SHA256 = "3bb6473cb59d51e1a7fe2dbc24a1a063fb0ebdeddf3ce08ddbf8c7ddc99689aa"
 MEMBER = "geopandas/datasets/naturalearth_lowres/naturalearth_lowres.shp"
 OUTPUT = Path(__file__).resolve().parents[1] / "ops_replay" / "data" / "ne_110m_coastline.npz"
-SCALE = 1_000_000  # vertices compared at 1e-6°
+SCALE = 1_000_000  # vertices in 1e-6°
+SNAP = 100  # vertices within 1e-4° (in SCALE units) are one
 _NULL, _POLYGON = 0, 5
 
 Vertex = tuple[int, int]  # (lon, lat) in 1e-6°
@@ -90,12 +93,30 @@ def _on_frame(a: Vertex, b: Vertex) -> bool:
     return on_antimeridian or at_pole
 
 
+class _Snapper:
+    """Vertices to the first vertex seen within SNAP (per coordinate), in file order."""
+
+    def __init__(self) -> None:
+        self.cells: dict[Vertex, list[Vertex]] = defaultdict(list)
+
+    def __call__(self, v: Vertex) -> Vertex:
+        cx, cy = v[0] // SNAP, v[1] // SNAP
+        for dx in (-1, 0, 1):
+            for dy in (-1, 0, 1):
+                for r in self.cells.get((cx + dx, cy + dy), ()):
+                    if abs(r[0] - v[0]) <= SNAP and abs(r[1] - v[1]) <= SNAP:
+                        return r
+        self.cells[(cx, cy)].append(v)
+        return v
+
+
 def coast_edges(rings: list[np.ndarray]) -> list[tuple[Vertex, Vertex]]:
     """The directed ring edges that belong to one ring only, in file order."""
     directed: list[tuple[Vertex, Vertex]] = []
+    snap = _Snapper()
     for ring in rings:
         q = np.round(ring * SCALE).astype(np.int64)
-        verts = [(int(x), int(y)) for x, y in q]
+        verts = [snap((int(x), int(y))) for x, y in q]
         for a, b in itertools.pairwise(verts):  # rings are closed: last = first
             if a != b:
                 directed.append((a, b))

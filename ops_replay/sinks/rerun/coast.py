@@ -335,7 +335,7 @@ def world_view() -> rrb.View:
 
 def map_view() -> rrb.View:
     """Ground track, stations and the vehicle on a map (tiles need the network)."""
-    return rrb.MapView(origin=paths.MAP, name="Ground track")
+    return rrb.MapView(origin=paths.MAP, name="Ground track", zoom=coastlines.MAP_ZOOM)
 
 
 def altitude_speed_views() -> rrb.Container:

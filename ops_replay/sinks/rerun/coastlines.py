@@ -30,10 +30,22 @@ from ...products.pslv_window import WindowProducts
 from . import paths
 from .style import Rgb
 
-__all__ = ["COASTLINE_FILE", "box_outline", "coastlines", "log_coastlines", "log_window_map"]
+__all__ = [
+    "COASTLINE_FILE",
+    "MAP_ZOOM",
+    "box_outline",
+    "coastlines",
+    "log_coastlines",
+    "log_window_map",
+]
 
 COASTLINE_FILE = "ne_110m_coastline.npz"
 """In ``ops_replay/data`` (package data)."""
+
+MAP_ZOOM = 2.0
+"""A MapView zoom that shows the oceans around the tracks (tile zoom level: 2**z tiles across
+the world). Without one, rerun 0.41's MapView opens at tile zoom 16 on one point once any geo
+entity is temporal (the vehicle, the day's points): a black view offline, a street online."""
 
 COASTLINE_COLOR: Rgb = (120, 135, 150)
 _COASTLINE_RADIUS = rr.components.Radius.ui_points(0.75)

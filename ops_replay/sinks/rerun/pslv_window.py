@@ -305,7 +305,7 @@ def send_all(rec: rr.RecordingStream, p: WindowProducts) -> None:
 
 def map_view() -> rrb.View:
     """Every day's ground track, ignition and separation points, ships and coverage circles."""
-    return rrb.MapView(origin=paths.MAP, name="Launch window map")
+    return rrb.MapView(origin=paths.MAP, name="Launch window map", zoom=coastlines.MAP_ZOOM)
 
 
 def heatmap_views(p: WindowProducts) -> rrb.Container:
