@@ -55,6 +55,7 @@ def test_recording_reads_back(run_dir: Path) -> None:
     for path in ("/map/ground_track/2013-10-28", "/map/ground_track/2013-11-19",
                  "/map/ignition_points", "/map/separation_points", "/map/ships/OP1",
                  "/map/ships/OP1/coverage_ignition", "/map/ships/OP2/coverage_separation",
+                 "/map/coastlines", "/map/ships/OP1/box", "/map/ships/OP2/box",
                  "/heatmap/ignition", "/heatmap/separation", "/days/t_ignition_s",
                  "/days/ships/OP2/separation/el_deg", "/world/thrust", "/world/burns/2013-11-05"):  # fmt: skip  # noqa: E501
         assert path in paths, path
