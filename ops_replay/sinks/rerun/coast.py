@@ -61,13 +61,20 @@ _GROUND_TRACK_RADIUS = rr.components.Radius.ui_points(2.0)
 _MAP_POINT_RADIUS = rr.components.Radius.ui_points(6.0)
 
 
-def extrapolation_color(products: CoastProducts, chain: str, model: str) -> Rgb:
-    """A chain's hue (a fallback by its place among the chains); its later models lighter."""
+def chain_color(products: CoastProducts, chain: str) -> Rgb:
+    """An extrapolation chain's colour (:data:`style.CHAIN_COLORS`; a fallback by its place
+    among the chains), the same in every view: two-body and J2 are plotted apart."""
+    if chain in style.CHAIN_COLORS:
+        return style.CHAIN_COLORS[chain]
     chains = sorted({e.chain for e in products.extrapolations})
-    models = sorted({e.model for e in products.extrapolations})
-    base = style.CHAIN_COLORS.get(chain) or style.FALLBACK_COLORS[chains.index(chain) % 4]
-    k = models.index(model) if model in models else 0
-    return style.lighter(base, min(0.45 * k, 0.8))
+    return style.FALLBACK_COLORS[chains.index(chain) % len(style.FALLBACK_COLORS)]
+
+
+def extrapolation_color(products: CoastProducts, chain: str, model: str) -> Rgb:
+    """The colour of an extrapolation: its chain's; in 3-D (where both models share the view)
+    a J2 track is lighter (:data:`style.J2_MIX`)."""
+    base = chain_color(products, chain)
+    return style.lighter(base, style.J2_MIX) if model == "j2" else base
 
 
 # --------------------------------------------------------------------------------------------
@@ -100,7 +107,10 @@ def _log_truth(rec: rr.RecordingStream, products: CoastProducts) -> None:
     rec.log(
         paths.TRUTH_VEHICLE,
         rr.Points3D.from_fields(
-            radii=[_VEHICLE_RADIUS_M], colors=[style.VEHICLE_COLOR], labels=["vehicle"]
+            radii=[_VEHICLE_RADIUS_M],
+            colors=[style.VEHICLE_COLOR],
+            labels=["vehicle"],
+            show_labels=False,
         ),
         static=True,
     )
@@ -129,18 +139,36 @@ def _log_extrapolation_tracks(rec: rr.RecordingStream, products: CoastProducts) 
 def _log_stations(rec: rr.RecordingStream, products: CoastProducts) -> None:
     """Stations in 3-D and on the map; a moving one (ship) follows the truth grid."""
     info, t_s = products.info, products.truth.t_s
+    passing = stations_with_pass(products)
     for i, st in enumerate(products.stations):
-        _log_station(rec, info, st, t_s, style.station_color(i))
+        _log_station(rec, info, st, t_s, style.station_color(i), st.id in passing)
+
+
+def stations_with_pass(products: CoastProducts) -> set[str]:
+    """Stations with at least one visibility window in the span."""
+    return {w.station for w in products.windows}
 
 
 def _log_station(
-    rec: rr.RecordingStream, info: RunInfo, st: StationTrack, t_s: np.ndarray, color: Rgb
+    rec: rr.RecordingStream,
+    info: RunInfo,
+    st: StationTrack,
+    t_s: np.ndarray,
+    color: Rgb,
+    labelled: bool,
 ) -> None:
+    """A station labelled with its id (names overlap at Earth scale); the label is drawn only
+    for a station that sees the vehicle (the others' show on hover)."""
     world, geo = paths.world_station(st.id), paths.map_station(st.id)
     lat_lon = np.column_stack([st.lat_deg, st.lon_deg])
-    look = {"radii": [_STATION_RADIUS_M], "colors": [color], "labels": [st.name]}
+    look = {
+        "radii": [_STATION_RADIUS_M],
+        "colors": [color],
+        "labels": [st.id],
+        "show_labels": labelled,
+    }
     if not st.moving:
-        rec.log(world, rr.Points3D(st.r_ecef_m[:1], show_labels=True, **look), static=True)
+        rec.log(world, rr.Points3D(st.r_ecef_m[:1], **look), static=True)
         rec.log(
             geo,
             rr.GeoPoints(lat_lon=lat_lon[:1], radii=[_MAP_POINT_RADIUS], colors=[color]),
@@ -148,7 +176,7 @@ def _log_station(
         )
         return
     times = time_columns(info, t_s)
-    rec.log(world, rr.Points3D.from_fields(show_labels=True, **look), static=True)
+    rec.log(world, rr.Points3D.from_fields(**look), static=True)
     rec.send_columns(world, indexes=times, columns=rr.Points3D.columns(positions=st.r_ecef_m))
     rec.log(geo, rr.GeoPoints.from_fields(radii=[_MAP_POINT_RADIUS], colors=[color]), static=True)
     rec.send_columns(geo, indexes=times, columns=rr.GeoPoints.columns(positions=lat_lon))
@@ -195,7 +223,7 @@ def _log_flight_series(rec: rr.RecordingStream, products: CoastProducts) -> None
         truth.t_s,
         truth.speed_inertial_m_s,
         name="inertial speed (m/s)",
-        color=style.SERIES_COLOR,
+        color=style.TRUTH_COLOR,
     )
 
 
@@ -208,7 +236,7 @@ def _log_extrapolation_errors(rec: rr.RecordingStream, products: CoastProducts) 
             ex.t_s,
             ex.err_m,
             name=style.label(ex.chain, ex.model),
-            color=extrapolation_color(products, ex.chain, ex.model),
+            color=chain_color(products, ex.chain),
         )
 
 
@@ -247,7 +275,7 @@ def _log_pointing_errors(rec: rr.RecordingStream, products: CoastProducts) -> No
             pe.t_s,
             np.degrees(pe.angle_rad),
             name=f"{names.get(pe.station, pe.station)}: {style.label(pe.chain, pe.model)}",
-            color=extrapolation_color(products, pe.chain, pe.model),
+            color=chain_color(products, pe.chain),
         )
 
 
@@ -323,128 +351,215 @@ def send_all(rec: rr.RecordingStream, products: CoastProducts) -> None:
 
 
 # --------------------------------------------------------------------------------------------
-# Blueprint: one small function per view or panel
+# Blueprint: one small function per view or tab
+#
+# Every view holds data at the landing time (the timeline's first time, paused): time-series
+# and state-lane views show their whole pass or phase (absolute x range from the products);
+# the 3-D and map views hold static content; the event log lists every entry. A view is
+# declared only for entities that are logged.
 # --------------------------------------------------------------------------------------------
 
 
+def coast_span(products: CoastProducts) -> tuple[float, float]:
+    """The whole recording on ``flight_time``: first to last truth sample (s)."""
+    return style.time_span(products.truth.t_s)
+
+
 def world_view() -> rrb.View:
-    """The 3-D ECEF scene: Earth, stations, truth and extrapolated tracks, the vehicle."""
-    return rrb.Spatial3DView(origin=paths.WORLD, name="3-D (ECEF)")
+    """The 3-D ECEF scene: Earth, stations, truth and extrapolated tracks, the vehicle (static
+    content: never empty)."""
+    return rrb.Spatial3DView(origin=paths.WORLD, name="3-D (ECEF): truth white, J2 tracks lighter")
+
+
+MAP_ZOOM = 1.0
+"""The whole world (≈ 512 px wide at zoom 1): the coast crosses the antimeridian and its
+stations span Brazil to Fiji. Without a zoom, Rerun 0.41 opens this map on an empty patch."""
 
 
 def map_view() -> rrb.View:
-    """Ground track, stations and the vehicle on a map (tiles need the network)."""
-    return rrb.MapView(origin=paths.MAP, name="Ground track")
+    """Ground track, stations and the vehicle on a map (tiles need the network); everything
+    under ``/map``."""
+    return rrb.MapView(origin=paths.MAP, name="Ground track", zoom=MAP_ZOOM)
 
 
-def altitude_speed_views() -> rrb.Container:
-    """Altitude and inertial speed, one plot each (different units)."""
-    return rrb.Vertical(
-        rrb.TimeSeriesView(origin=paths.ALTITUDE, name="Altitude (km)"),
-        rrb.TimeSeriesView(origin=paths.INERTIAL_SPEED, name="Inertial speed (m/s)"),
+def altitude_speed_views(products: CoastProducts) -> rrb.Container:
+    """Altitude and inertial speed over the whole coast, one plot each (different units)."""
+    truth, span = products.truth, coast_span(products)
+    return rrb.Horizontal(
+        style.time_series_view(
+            paths.ALTITUDE, "Altitude (km)", [(truth.t_s, truth.alt_m / 1000.0)], span
+        ),
+        style.time_series_view(
+            paths.INERTIAL_SPEED,
+            "Inertial speed (m/s)",
+            [(truth.t_s, truth.speed_inertial_m_s)],
+            span,
+        ),
         name="Altitude & speed",
     )
 
 
-def extrapolation_error_view() -> rrb.View:
-    """|r_extrapolated − r_truth| of every chain and model."""
-    return rrb.TimeSeriesView(origin=paths.EXTRAPOLATION_ERRORS, name="Extrapolation error (m)")
-
-
-def elevation_view(products: CoastProducts) -> rrb.View:
-    """Elevation of the truth seen from every station (all samples).
-
-    Contents are listed one path per station: entity filters support only a trailing ``/**``.
-    """
-    origin = paths.LOOK_ANGLES
-    return rrb.TimeSeriesView(
-        origin=origin,
-        contents=[
-            paths.relative(origin, paths.look_angle(la.station, paths.EL_DEG))
-            for la in products.look_angles
-        ],
-        name="Elevation (deg)",
+def visibility_view(products: CoastProducts) -> rrb.View:
+    """One lane per station (in view / out of view) over the whole coast."""
+    return rrb.StateTimelineView(
+        origin=paths.VISIBILITY,
+        name="Visibility per station",
+        time_view=style.time_axis(coast_span(products)),
     )
-
-
-def station_look_angle_views(station_id: str, name: str) -> rrb.Container:
-    """One station: elevation, azimuth, range and range rate, one plot each (units differ)."""
-
-    def plot(leaf: str, title: str) -> rrb.View:
-        return rrb.TimeSeriesView(origin=paths.look_angle(station_id, leaf), name=title)
-
-    return rrb.Grid(
-        plot(paths.EL_DEG, "Elevation (deg)"),
-        plot(paths.AZ_DEG, "Azimuth (deg)"),
-        plot(paths.RANGE_KM, "Range (km)"),
-        plot(paths.RANGE_RATE_M_S, "Range rate (m/s)"),
-        grid_columns=2,
-        name=name,
-    )
-
-
-def look_angle_views(products: CoastProducts) -> rrb.Container:
-    """A tab per station with its look angles."""
-    names = style.station_names(products.stations)
-    return rrb.Tabs(
-        *(
-            station_look_angle_views(la.station, names.get(la.station, la.station))
-            for la in products.look_angles
-        ),
-        name="Look angles per station",
-    )
-
-
-def pointing_error_view() -> rrb.View:
-    """Antenna pointing error if pointed from each extrapolation."""
-    return rrb.TimeSeriesView(origin=paths.POINTING_ERRORS, name="Pointing error (deg)")
-
-
-def visibility_view() -> rrb.View:
-    """One lane per station: in view / out of view."""
-    return rrb.StateTimelineView(origin=paths.VISIBILITY, name="Visibility")
 
 
 def events_view() -> rrb.View:
+    """The event log (every entry is listed whatever the cursor)."""
     return rrb.TextLogView(origin=paths.EVENTS, name="Events")
 
 
-def plots_tabs(products: CoastProducts) -> rrb.Container:
-    tabs: list[rrb.Container | rrb.View] = [
-        altitude_speed_views(),
-        extrapolation_error_view(),
-        elevation_view(products),
-    ]
-    if products.look_angles:
-        tabs.append(look_angle_views(products))
-    tabs.append(pointing_error_view())
-    return rrb.Tabs(*tabs, active_tab=0)
-
-
 def overview(products: CoastProducts) -> rrb.Container:
-    """3-D and map on the left; plots, visibility lanes and events on the right."""
+    """3-D and map on the left; altitude and speed, the visibility lanes (room for every
+    station) and the events on the right."""
+    right: list[rrb.Container | rrb.View] = [
+        altitude_speed_views(products),
+        visibility_view(products),
+    ]
+    shares = [3, 5]
+    if products.events:
+        right.append(events_view())
+        shares.append(3)
     return rrb.Horizontal(
         rrb.Vertical(world_view(), map_view(), row_shares=[3, 2]),
-        rrb.Vertical(
-            plots_tabs(products),
-            visibility_view(),
-            events_view(),
-            row_shares=[5, 2, 2],
-        ),
+        rrb.Vertical(*right, row_shares=shares),
         column_shares=[1, 1],
         name="Overview",
     )
 
 
-def blueprint(products: CoastProducts) -> rrb.Blueprint:
-    """Default layout: the overview (3-D, map, plots, visibility lanes, events); with radar
-    tracking, top-level tabs: the overview, one tab per radar station, and "Pointing"."""
-    root: rrb.Container = overview(products)
+def models(products: CoastProducts) -> list[str]:
+    """Extrapolation models in product order (two-body, J2)."""
+    return list(dict.fromkeys(e.model for e in products.extrapolations))
+
+
+def extrapolation_error_view(products: CoastProducts, model: str) -> rrb.View:
+    """|r_extrapolated − r_truth| of every chain for one model: two-body (km level) and J2
+    (tens to hundreds of metres) need their own axes."""
+    exs = [e for e in products.extrapolations if e.model == model]
+    origin = paths.EXTRAPOLATION_ERRORS
+    return style.time_series_view(
+        origin,
+        f"{style.MODEL_LABELS.get(model, model)} extrapolation error (m)",
+        [(e.t_s, e.err_m) for e in exs],
+        contents=[paths.relative(origin, paths.extrapolation_error(e.chain, model)) for e in exs],
+    )
+
+
+def extrapolation_pointing_view(products: CoastProducts, station: str, model: str) -> rrb.View:
+    """A station's antenna pointing error (deg) if pointed from each chain's extrapolation of
+    one model, over the pointing samples."""
+    pes = [p for p in products.pointing if p.station == station and p.model == model]
+    origin = paths.POINTING_ERRORS
+    return style.time_series_view(
+        origin,
+        f"{station}: pointing error from {style.MODEL_LABELS.get(model, model)} (deg)",
+        [(p.t_s, np.degrees(p.angle_rad)) for p in pes],
+        contents=[
+            paths.relative(origin, paths.pointing_error(station, p.chain, model)) for p in pes
+        ],
+    )
+
+
+def extrapolation_tab(products: CoastProducts) -> rrb.Container | None:
+    """Per model (columns): the extrapolation error, then each station's pointing error."""
+    ms = models(products)
+    views = [extrapolation_error_view(products, m) for m in ms]
+    for st in dict.fromkeys(p.station for p in products.pointing):
+        views += [
+            extrapolation_pointing_view(products, st, m)
+            for m in ms
+            if any(p.station == st and p.model == m for p in products.pointing)
+        ]
+    if not views:
+        return None
+    return rrb.Grid(*views, grid_columns=max(len(ms), 1), name="Extrapolation")
+
+
+def station_pass(products: CoastProducts, station: str) -> tuple[float, float]:
+    """A station's pass: its first AOS to its last LOS (s)."""
+    ws = [w for w in products.windows if w.station == station]
+    return min(w.aos_s for w in ws), max(w.los_s for w in ws)
+
+
+def elevation_view(products: CoastProducts) -> rrb.View:
+    """Elevation of the truth seen from every station (all samples; below 0 is below the
+    horizon), over the whole coast.
+
+    Contents are listed one path per station: entity filters support only a trailing ``/**``.
+    """
+    origin = paths.LOOK_ANGLES
+    return style.time_series_view(
+        origin,
+        "Elevation, every station (deg)",
+        [(la.t_s, np.degrees(la.el_rad)) for la in products.look_angles],
+        coast_span(products),
+        contents=[
+            paths.relative(origin, paths.look_angle(la.station, paths.EL_DEG))
+            for la in products.look_angles
+        ],
+    )
+
+
+def station_look_angle_views(products: CoastProducts, station_id: str, name: str) -> rrb.Container:
+    """One station over its pass: elevation, azimuth, range and range rate, one plot each
+    (units differ); azimuth and range exist at the visible samples only."""
+    la = next(a for a in products.look_angles if a.station == station_id)
+    span = station_pass(products, station_id)
+    vis = np.asarray(la.visible, dtype=bool)
+
+    def plot(leaf: str, title: str, t_s: np.ndarray, values: np.ndarray) -> rrb.View:
+        return style.time_series_view(
+            paths.look_angle(station_id, leaf), title, [(t_s, values)], span
+        )
+
+    return rrb.Grid(
+        plot(paths.EL_DEG, "Elevation (deg)", la.t_s, np.degrees(la.el_rad)),
+        plot(paths.AZ_DEG, "Azimuth (deg)", la.t_s[vis], np.degrees(la.az_rad[vis])),
+        plot(paths.RANGE_KM, "Range (km)", la.t_s[vis], la.range_m[vis] / 1000.0),
+        plot(paths.RANGE_RATE_M_S, "Range rate (m/s)", la.t_s, la.range_rate_m_s),
+        grid_columns=2,
+        name=f"{station_id} · {name}" if name != station_id else station_id,
+    )
+
+
+def stations_tab(products: CoastProducts) -> rrb.Container | None:
+    """Every station's elevation, then a tab per station that sees the vehicle (a station that
+    never does has no azimuth or range logged, and its elevation is in the first tab)."""
+    if not products.look_angles:
+        return None
+    names = style.station_names(products.stations)
+    passing = stations_with_pass(products)
+    seen = [
+        la.station
+        for la in products.look_angles
+        if la.station in passing and np.asarray(la.visible, dtype=bool).any()
+    ]
+    return rrb.Tabs(
+        elevation_view(products),
+        *(station_look_angle_views(products, s, names.get(s, s)) for s in seen),
+        active_tab=0,
+        name="Stations",
+    )
+
+
+def blueprint(products: CoastProducts, play_state: str = "paused") -> rrb.Blueprint:
+    """Default layout, top-level tabs: "Overview" (active), "Extrapolation", "Stations", then
+    with radar tracking one "Radar {S}" tab per radar station and "Pointing"
+    (:mod:`.tracking`). The time panel selects ``flight_time``, collapsed to its bar, and the
+    recording opens paused (``play_state``; a live stream would pass ``"following"``) at the
+    timeline's first time, where every view holds data."""
+    tabs: list[rrb.Container | rrb.View] = [overview(products)]
+    tabs += [t for t in (extrapolation_tab(products), stations_tab(products)) if t is not None]
     if tracking.has_tracking(products):
-        root = rrb.Tabs(root, *tracking.tracking_tabs(products), active_tab=0)
+        tabs += tracking.tracking_tabs(products)
     return rrb.Blueprint(
-        root,
-        rrb.TimePanel(timeline=FLIGHT_TIME, state="expanded"),
+        rrb.Tabs(*tabs, active_tab=0),
+        rrb.TimePanel(timeline=FLIGHT_TIME, state="collapsed", play_state=play_state),
         rrb.SelectionPanel(state="collapsed"),
         rrb.BlueprintPanel(state="collapsed"),
     )

@@ -33,6 +33,9 @@ Radar tracking in the coast recording (``{S}`` a radar station, ``{F}`` a filter
     /tracking/{S}/{F}/residual/east_m|north_m|up_m   (lkf_ca) or range_m|az_mrad|el_mrad
     /world/tracking/{S}/{F}/track, /world/tracking/{S}/frame, .../frame/{F}/ellipsoid
     /pointing_source/{ID}/{chain}, /series/pointing_err_mrad/{ID}/{chain}
+    /covariance/{S}                                static TransformAxes3D: the truth, ENU axes
+    /covariance/{S}/{F}/ellipsoid_3sigma, .../estimate       about the truth, ENU metres
+    /covariance/{S}/{F}/at_cpa/ellipsoid_3sigma, .../at_cpa/estimate   static, at closest approach
 
 ESSCAN (``kalpana1_window``): ``/cases/{label}/…``, ``/world/earth``, ``/world/{label}/…``,
 ``/year/…``, ``/notes``. PSLV launch window (``pslv_window``): ``/map/…``, ``/heatmap/{event}``,
@@ -192,6 +195,20 @@ def station_frame(station: str) -> str:
 def ellipsoid(station: str, filter_name: str) -> str:
     """A filter's 3σ position ellipsoid, in the station's frame."""
     return f"{station_frame(station)}/{filter_name}/ellipsoid"
+
+
+COVARIANCE = "/covariance"
+ELLIPSOID_3SIGMA = "ellipsoid_3sigma"
+ESTIMATE = "estimate"
+AT_CPA = "at_cpa"
+
+
+def covariance(station: str, filter_name: str | None = None, leaf: str | None = None) -> str:
+    """``/covariance/{S}[/{F}[/{leaf}]]``: a filter's 3σ position ellipsoid (ELLIPSOID_3SIGMA)
+    about its estimate (ESTIMATE), both relative to the truth in the station's ENU axes;
+    ``AT_CPA/…`` the same, static, at closest approach."""
+    base = f"{COVARIANCE}/{station}"
+    return base if filter_name is None else _join(f"{base}/{filter_name}", leaf)
 
 
 def pointing_source(station: str, chain: str) -> str:

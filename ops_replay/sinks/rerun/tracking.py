@@ -81,6 +81,10 @@ _ELLIPSOID_LINE_RADIUS = rr.components.Radius.ui_points(1.0)
 _FRAME_AXIS_LENGTH_M = 50e3
 _N_SIGMA = 3.0
 _SINGLE_LOOK_COLOR: Rgb = (149, 165, 166)
+_ESTIMATE_RADIUS = rr.components.Radius.ui_points(4.0)
+_EYE_DIRECTION = np.array([-0.6, -1.0, 0.7])  # the covariance view's eye, ENU from the truth
+_EYE_REACH = 4.0
+_CPA_MIX = 0.6  # the static closest-approach ellipsoid: the filter's colour this far to white
 
 # Innovation components per filter (ops_replay.core.filters.FilterPass): (leaf, scale, legend).
 _RESIDUALS_ENU = tuple(
@@ -127,6 +131,15 @@ def filter_color(products: CoastProducts, name: str) -> Rgb:
         return style.FILTER_COLORS[name]
     fallback = style.FALLBACK_COLORS
     return fallback[filter_names(products).index(name) % len(fallback)]
+
+
+def pointing_chain_color(chains: list[str], chain: str) -> Rgb:
+    """A pointing chain's colour (:data:`style.POINTING_CHAIN_COLORS`; a fallback by its place
+    among ``chains``), the same in every view."""
+    if chain in style.POINTING_CHAIN_COLORS:
+        return style.POINTING_CHAIN_COLORS[chain]
+    fallback = style.FALLBACK_COLORS
+    return fallback[chains.index(chain) % len(fallback)]
 
 
 def radar_stations(products: CoastProducts) -> list[str]:
@@ -429,6 +442,171 @@ def _log_estimate_3d(rec: rr.RecordingStream, products: CoastProducts, est: Esti
     )
 
 
+def closest_approach_s(products: CoastProducts, station: str) -> float | None:
+    """Time of a radar station's smallest measured range (else its filters' smallest filtered
+    range), None without either."""
+    for m in products.tracking.measurements:
+        ok = np.isfinite(m.range_m)
+        if m.station == station and ok.any():
+            return float(m.t_s[ok][np.argmin(m.range_m[ok])])
+    best: tuple[float, float] | None = None
+    for e in products.tracking.estimates:
+        ok = np.isfinite(e.aer[:, 0])
+        if e.station == station and ok.any():
+            k = int(np.argmin(np.where(ok, e.aer[:, 0], np.inf)))
+            if best is None or e.aer[k, 0] < best[0]:
+                best = (float(e.aer[k, 0]), float(e.t_s[k]))
+    return None if best is None else best[1]
+
+
+def truth_at(products: CoastProducts, t_s: np.ndarray) -> np.ndarray:
+    """The truth's ECEF position (N, 3) at flight times ``t_s``: exact samples when on the
+    truth grid, else linear interpolation (10-Hz grids: ≈ 1 cm at 7.8 km/s, v²Δt²/8r)."""
+    truth = products.truth
+    grid = truth.t_s
+    idx = np.clip(np.searchsorted(grid, t_s), 0, grid.size - 1)
+    if np.array_equal(grid[idx], t_s):
+        return truth.r_ecef_m[idx]
+    return np.column_stack([np.interp(t_s, grid, truth.r_ecef_m[:, k]) for k in range(3)])
+
+
+def covariance_samples(products: CoastProducts, est: Estimate) -> dict[str, np.ndarray]:
+    """What the ENU covariance view draws of one estimate, at its samples with a finite
+    covariance: ``t_s``, the estimate relative to the truth in the station's ENU frame
+    (``centre_m``, zero where the truth is unknown), ``half_m`` and ``rot`` of the 3σ
+    ellipsoid, ``has_truth`` per sample."""
+    ok = np.isfinite(est.r_ecef_m).all(axis=1) & np.isfinite(est.pos_cov_enu_m2).all(axis=(1, 2))
+    t = est.t_s[ok]
+    _, lat, lon = station_at(products, est.station, t)
+    enu = enu_from_ecef_matrix(np.radians(lat), np.radians(lon))
+    truth_known = np.isfinite(est.pos_err_m[ok])
+    centre = np.zeros((t.size, 3))
+    if truth_known.any() and products.truth.t_s.size:
+        rel = est.r_ecef_m[ok] - truth_at(products, t)
+        centre = np.where(truth_known[:, None], np.einsum("nij,nj->ni", enu, rel), 0.0)
+    half, rot = covariance_ellipsoids(est.pos_cov_enu_m2[ok], _N_SIGMA)
+    return {"t_s": t, "centre_m": centre, "half_m": half, "rot": rot, "has_truth": truth_known}
+
+
+def _log_covariance(rec: rr.RecordingStream, products: CoastProducts, est: Estimate) -> None:
+    """The 3σ ellipsoid about the estimate, relative to the truth (the station's ENU axes at
+    the truth): the truth lies inside it ≈ 97 % of the time (3 dof) when the filter is
+    consistent. At every estimate, and static at closest approach (lighter)."""
+    cs = covariance_samples(products, est)
+    if not cs["t_s"].size:
+        return
+    color, label = filter_color(products, est.filter), style.filter_label(est.filter)
+    s, f = est.station, est.filter
+    ell = rr.Ellipsoids3D.from_fields(
+        colors=[color],
+        fill_mode=rr.components.FillMode.MajorWireframe,
+        line_radii=[_ELLIPSOID_LINE_RADIUS],
+        labels=[f"{label} 3σ"],
+        show_labels=False,
+    )
+    rec.log(paths.covariance(s, f, paths.ELLIPSOID_3SIGMA), ell, static=True)
+    times = time_columns(products.info, cs["t_s"])
+    rec.send_columns(
+        paths.covariance(s, f, paths.ELLIPSOID_3SIGMA),
+        indexes=times,
+        columns=rr.Ellipsoids3D.columns(
+            centers=cs["centre_m"], half_sizes=cs["half_m"], quaternions=quaternions_xyzw(cs["rot"])
+        ),
+    )
+    known = cs["has_truth"]
+    if known.any():
+        rec.log(
+            paths.covariance(s, f, paths.ESTIMATE),
+            rr.Points3D.from_fields(
+                colors=[color], radii=[_ESTIMATE_RADIUS], labels=[label], show_labels=False
+            ),
+            static=True,
+        )
+        rec.send_columns(
+            paths.covariance(s, f, paths.ESTIMATE),
+            indexes=time_columns(products.info, cs["t_s"][known]),
+            columns=rr.Points3D.columns(positions=cs["centre_m"][known]),
+        )
+    t_cpa = closest_approach_s(products, s)
+    if t_cpa is None:
+        return
+    k = int(np.argmin(np.abs(cs["t_s"] - t_cpa)))
+    light = style.lighter(color, _CPA_MIX)
+    rec.log(
+        paths.covariance(s, f, f"{paths.AT_CPA}/{paths.ELLIPSOID_3SIGMA}"),
+        rr.Ellipsoids3D(
+            centers=cs["centre_m"][k : k + 1],
+            half_sizes=cs["half_m"][k : k + 1],
+            quaternions=quaternions_xyzw(cs["rot"][k : k + 1]),
+            colors=[light],
+            fill_mode=rr.components.FillMode.MajorWireframe,
+            line_radii=[_ELLIPSOID_LINE_RADIUS],
+            labels=[f"{label} 3σ at closest approach ({cs['t_s'][k]:.1f} s)"],
+            show_labels=False,
+        ),
+        static=True,
+    )
+    if known[k]:
+        rec.log(
+            paths.covariance(s, f, f"{paths.AT_CPA}/{paths.ESTIMATE}"),
+            rr.Points3D(
+                cs["centre_m"][k : k + 1],
+                colors=[light],
+                radii=[_ESTIMATE_RADIUS],
+                labels=[f"{label} at closest approach"],
+                show_labels=False,
+            ),
+            static=True,
+        )
+
+
+def covariance_at_cpa(products: CoastProducts, station: str, filter_name: str) -> dict | None:
+    """One filter's :func:`covariance_samples` at the sample nearest closest approach
+    (``t_s``, ``centre_m`` (3,), ``half_m`` (3,)), None without one."""
+    t_cpa = closest_approach_s(products, station)
+    est = next(
+        (
+            e
+            for e in products.tracking.estimates
+            if e.station == station and e.filter == filter_name
+        ),
+        None,
+    )
+    if t_cpa is None or est is None:
+        return None
+    cs = covariance_samples(products, est)
+    if not cs["t_s"].size:
+        return None
+    k = int(np.argmin(np.abs(cs["t_s"] - t_cpa)))
+    return {"t_s": float(cs["t_s"][k]), "centre_m": cs["centre_m"][k], "half_m": cs["half_m"][k]}
+
+
+def covariance_grid_m(products: CoastProducts, station: str) -> float | None:
+    """The grid spacing (and axis length) of a station's covariance view: a round length
+    (1, 2, 5 × 10ⁿ m) of about half the primary filter's 3σ semi-major axis at closest
+    approach (the first filter's when the primary is not tracked there)."""
+    at = _framing_cpa(products, station)
+    if at is None or not np.isfinite(at["half_m"]).all() or at["half_m"].max() <= 0:
+        return None
+    return style.nice_step(float(at["half_m"].max()) / 2.0)
+
+
+def _framing_cpa(products: CoastProducts, station: str) -> dict | None:
+    filters = [e.filter for e in products.tracking.estimates if e.station == station]
+    if not filters:
+        return None
+    primary = primary_filter(products)
+    return covariance_at_cpa(products, station, primary if primary in filters else filters[0])
+
+
+def _log_covariance_axes(rec: rr.RecordingStream, products: CoastProducts, station: str) -> None:
+    """The truth at the origin: the station's E, N, U axes, one grid step long."""
+    step = covariance_grid_m(products, station)
+    if step is None:
+        return
+    rec.log(paths.covariance(station), rr.TransformAxes3D(axis_length=step), static=True)
+
+
 def pointing_changes(t_s: np.ndarray, source: np.ndarray) -> tuple[np.ndarray, list[str]]:
     """State changes of one pointing lane: the source at the first sample and at each switch;
     ``NO_SOURCE`` one sample interval after the last sample before a gap (> 1.5 intervals) and
@@ -464,9 +642,13 @@ def source_label(source: str) -> str:
 def _log_pointing_sources(rec: rr.RecordingStream, products: CoastProducts) -> None:
     tracks = products.tracking.pointing
     every = sorted({str(s) for p in tracks for s in np.unique(p.source)})
-    palette = {s: style.SOURCE_PALETTE[i % len(style.SOURCE_PALETTE)] for i, s in enumerate(every)}
+    others = [s for s in every if style.source_color(s) is None]
+    palette = {
+        s: style.source_color(s)
+        or style.SOURCE_PALETTE[others.index(s) % len(style.SOURCE_PALETTE)]
+        for s in every
+    }
     chains = list(dict.fromkeys(p.chain for p in tracks))
-    ids = _station_ids(products)
     for p in tracks:
         if p.t_s.size == 0:
             continue
@@ -487,10 +669,6 @@ def _log_pointing_sources(rec: rr.RecordingStream, products: CoastProducts) -> N
             indexes=time_columns(products.info, t_s),
             columns=rr.StateChange.columns(state=states),
         )
-        # One hue per station (as in the look-angle plots); later chains lighter.
-        color = style.lighter(
-            style.station_color_of(ids, p.station), min(0.45 * chains.index(p.chain), 0.8)
-        )
         _finite_series(
             rec,
             products,
@@ -498,7 +676,7 @@ def _log_pointing_sources(rec: rr.RecordingStream, products: CoastProducts) -> N
             p.t_s,
             np.asarray(p.err_rad, dtype=np.float64) * 1e3,
             name=f"{p.station} {p.chain} pointing error (mrad)",
-            color=color,
+            color=pointing_chain_color(chains, p.chain),
         )
 
 
@@ -516,172 +694,331 @@ def log_tracking(rec: rr.RecordingStream, products: CoastProducts) -> None:
             continue
         if est.station not in framed:
             _log_station_frame(rec, products, est.station, est.t_s)
+            _log_covariance_axes(rec, products, est.station)
             framed.add(est.station)
         _log_estimate_3d(rec, products, est)
+        _log_covariance(rec, products, est)
     _log_pointing_sources(rec, products)
 
 
 # --------------------------------------------------------------------------------------------
-# Blueprint
+# Blueprint: every view over its station's pass (first to last measurement), declared only for
+# what is logged; legends where the lines are not (:func:`style.plot_legend`)
 # --------------------------------------------------------------------------------------------
 
 
-def _error_view(origin: str, value: str, title: str, suffixes: tuple[str, ...]) -> rrb.View:
-    """One value series with its companion bounds ``{value}{suffix}``, under ``origin``."""
-    return rrb.TimeSeriesView(
-        origin=origin,
-        contents=[paths.relative(origin, f"{value}{s}") for s in ("", *suffixes)],
-        name=title,
+def station_pass(products: CoastProducts, station: str) -> tuple[float, float]:
+    """A radar station's pass: its first to last measurement (else estimate) time (s)."""
+    tp = products.tracking
+    ts = [m.t_s for m in tp.measurements if m.station == station and m.t_s.size]
+    ts = ts or [e.t_s for e in tp.estimates if e.station == station and e.t_s.size]
+    return style.time_span(*ts)
+
+
+def _estimate(products: CoastProducts, station: str, filter_name: str) -> Estimate:
+    return next(
+        e for e in products.tracking.estimates if e.station == station and e.filter == filter_name
     )
 
 
-def filter_figure_views(
-    station: str, filter_name: str, nees_dof: int | None, has_truth: bool = True
-) -> list[rrb.View]:
+def _measurements(products: CoastProducts, station: str) -> Measurements | None:
+    return next((m for m in products.tracking.measurements if m.station == station), None)
+
+
+def _finite(t_s: np.ndarray, values: np.ndarray) -> style.Series:
+    values = np.asarray(values, dtype=np.float64)
+    ok = np.isfinite(values)
+    return t_s[ok], values[ok]
+
+
+def _bounded_view(
+    origin: str,
+    value: str,
+    title: str,
+    series: dict[str, style.Series],
+    span: tuple[float, float],
+) -> rrb.View | None:
+    """One value series with its companion bounds (``series``: suffix → what is logged, ``""``
+    the value), under ``origin``; None when the value is not logged (no finite sample). No
+    legend: the title names the value and its bounds (drawn lighter)."""
+    logged = {k: v for k, v in series.items() if v[0].size}
+    if "" not in logged:
+        return None
+    return style.time_series_view(
+        origin,
+        title,
+        list(logged.values()),
+        span,
+        contents=[paths.relative(origin, f"{value}{k}") for k in logged],
+        legend=False,
+    )
+
+
+def _chi2_series(t_s: np.ndarray, values: np.ndarray, dof: int) -> dict[str, style.Series]:
+    t, v = _finite(t_s, values)
+    lo, hi = chi2_bounds(dof, prob=CHI2_CONFIDENCE)
+    ends = t[[0, -1]] if t.size else t
+    return {
+        "": (t, v),
+        paths.LOWER_95: (ends, np.full(ends.shape, lo)),
+        paths.UPPER_95: (ends, np.full(ends.shape, hi)),
+    }
+
+
+def filter_figure_views(products: CoastProducts, station: str, filter_name: str) -> list[rrb.View]:
     """The paper's figures for one station × filter: range/az/el error ±3σ (Figs 3–5), position
     and velocity error with 3σ (Fig. 6), LOS vs cross-range, NIS and NEES with χ² bounds (the
-    full-state NEES only with ``nees_dof``). Without truth (a recorded capture) the error
-    figures are replaced by the residuals (innovations) and NIS, which need no truth."""
+    full-state NEES only when finite). Without truth (a recorded capture) the error figures are
+    replaced by the residuals (innovations) and NIS, which need no truth. Only logged series."""
+    est = _estimate(products, station, filter_name)
+    span = station_pass(products, station)
+    t = est.t_s
     err = paths.filter_error(station, filter_name)
     cons = paths.consistency(station, filter_name)
-
-    def error(leaf: str) -> str:
-        return paths.filter_error(station, filter_name, leaf)
-
-    def stat(leaf: str) -> str:
-        return paths.consistency(station, filter_name, leaf)
-
-    nis = _error_view(cons, stat(paths.NIS), "NIS, χ²(3) 95 %", _CHI2_95)
+    label = style.filter_label(filter_name)
+    has_truth = bool(np.isfinite(est.pos_err_m).any())
+    nis = _bounded_view(
+        cons,
+        paths.consistency(station, filter_name, paths.NIS),
+        "NIS, χ²(3) 95 %",
+        _chi2_series(t, est.nis, 3),
+        span,
+    )
+    views: list[rrb.View | None] = []
     if not has_truth:
-        return [
-            rrb.TimeSeriesView(
-                origin=paths.residual(station, filter_name),
-                name="Residuals (innovations), no truth in capture",
-            ),
-            nis,
+        components = _RESIDUAL_COMPONENTS.get(filter_name, _RESIDUALS_AER)
+        res = [
+            (leaf, _finite(t, est.residual[:, k] * sc))
+            for k, (leaf, sc, _) in enumerate(components)
         ]
-    views = [
-        *(_error_view(err, error(leaf), title, _PM_3SIGMA) for _, leaf, _, _, title in _AER_ERRORS),
-        _error_view(
-            err, error(paths.POS_M), "Fig. 6 · position error & 3σ (m)", (paths.THREE_SIGMA,)
-        ),
-        _error_view(
-            err, error(paths.VEL_M_S), "Fig. 6 · velocity error & 3σ (m/s)", (paths.THREE_SIGMA,)
-        ),
-        rrb.TimeSeriesView(
-            origin=err,
-            contents=[
-                paths.relative(err, error(paths.LOS_M)),
-                paths.relative(err, error(paths.CROSS_M)),
-                paths.include(paths.measurements(station, paths.SINGLE_LOOK_CROSS_M)),
-            ],
-            name="Along vs across the line of sight (m)",
-        ),
-        nis,
-        _error_view(cons, stat(paths.NEES_POS), "Position NEES, χ²(3) 95 %", _CHI2_95),
-    ]
-    if nees_dof is not None:
+        res = [(leaf, s) for leaf, s in res if s[0].size]
+        if res:
+            origin = paths.residual(station, filter_name)
+            views.append(
+                style.time_series_view(
+                    origin,
+                    f"{label} residuals (innovations), no truth in capture",
+                    [s for _, s in res],
+                    span,
+                    contents=[
+                        paths.relative(origin, paths.residual(station, filter_name, leaf))
+                        for leaf, _ in res
+                    ],
+                )
+            )
+        return [v for v in (*views, nis) if v is not None]
+    for col, leaf, scale, _, title in _AER_ERRORS:
+        three = _N_SIGMA * est.aer_sigma[:, col] * scale
+        value = est.aer_err[:, col] * scale
+        ok = np.isfinite(value)
         views.append(
-            _error_view(cons, stat(paths.NEES), f"State NEES, χ²({nees_dof}) 95 %", _CHI2_95)
+            _bounded_view(
+                err,
+                paths.filter_error(station, filter_name, leaf),
+                title,
+                {
+                    "": (t[ok], value[ok]),
+                    paths.PLUS_3SIGMA: _finite(t[ok], three[ok]),
+                    paths.MINUS_3SIGMA: _finite(t[ok], -three[ok]),
+                },
+                span,
+            )
         )
-    return views
-
-
-def _full_nees_dof(products: CoastProducts, station: str, filter_name: str) -> int | None:
-    """The state dimension of a filter's NEES, None when it has no finite full-state NEES."""
-    for e in products.tracking.estimates:
-        if e.station == station and e.filter == filter_name and np.isfinite(e.nees).any():
-            return int(e.dof_state)
-    return None
+    for leaf, value, sigma, title in (
+        (paths.POS_M, est.pos_err_m, est.pos_sigma_m, "Fig. 6 · position error & 3σ (m)"),
+        (paths.VEL_M_S, est.vel_err_m_s, est.vel_sigma_m_s, "Fig. 6 · velocity error & 3σ (m/s)"),
+    ):
+        ok = np.isfinite(value)
+        views.append(
+            _bounded_view(
+                err,
+                paths.filter_error(station, filter_name, leaf),
+                title,
+                {"": (t[ok], value[ok]), paths.THREE_SIGMA: _finite(t[ok], _N_SIGMA * sigma[ok])},
+                span,
+            )
+        )
+    los = [
+        (paths.relative(err, paths.filter_error(station, filter_name, leaf)), _finite(t, v))
+        for leaf, v in ((paths.LOS_M, est.los_err_m), (paths.CROSS_M, est.cross_err_m))
+    ]
+    m = _measurements(products, station)
+    if m is not None:
+        cross = single_look_cross_range_m(m.range_m, m.el_rad, m.sigma_az_rad, m.sigma_el_rad)
+        los.append(
+            (
+                paths.include(paths.measurements(station, paths.SINGLE_LOOK_CROSS_M)),
+                _finite(m.t_s, cross),
+            )
+        )
+    los = [(c, s) for c, s in los if s[0].size]
+    if los:
+        views.append(
+            style.time_series_view(
+                err,
+                "Along vs across the line of sight (m)",
+                [s for _, s in los],
+                span,
+                contents=[c for c, _ in los],
+            )
+        )
+    views.append(nis)
+    views.append(
+        _bounded_view(
+            cons,
+            paths.consistency(station, filter_name, paths.NEES_POS),
+            "Position NEES, χ²(3) 95 %",
+            _chi2_series(t, est.nees_pos, 3),
+            span,
+        )
+    )
+    dof = int(est.dof_state)
+    views.append(
+        _bounded_view(
+            cons,
+            paths.consistency(station, filter_name, paths.NEES),
+            f"State NEES, χ²({dof}) 95 %",
+            _chi2_series(t, est.nees, dof),
+            span,
+        )
+    )
+    return [v for v in views if v is not None]
 
 
 def filter_tab(products: CoastProducts, station: str, filter_name: str) -> rrb.Container:
     primary = filter_name == primary_filter(products)
-    has_truth = any(
-        np.isfinite(e.pos_err_m).any() for e in products.tracking.estimates if e.station == station
-    )
     return rrb.Grid(
-        *filter_figure_views(
-            station, filter_name, _full_nees_dof(products, station, filter_name), has_truth
-        ),
+        *filter_figure_views(products, station, filter_name),
         grid_columns=3,
         name=f"{style.filter_label(filter_name)}{' (primary)' if primary else ''}",
     )
 
 
-def filters_compared_tab(station: str, filters: list[str]) -> rrb.Container:
+def filters_compared_tab(
+    products: CoastProducts, station: str, filters: list[str]
+) -> rrb.Container | None:
     """Every filter of a station on one plot per quantity (lkf_polar's degradation at closest
-    approach shows against lkf_ca and ekf)."""
+    approach shows against lkf_ca and ekf), each filter in its own colour."""
     origin = paths.tracking(station)
+    span = station_pass(products, station)
 
-    def across(path_of, leaf: str, title: str) -> rrb.View:
-        return rrb.TimeSeriesView(
-            origin=origin,
-            contents=[paths.relative(origin, path_of(station, f, leaf)) for f in filters],
-            name=title,
+    def across(path_of, leaf: str, title: str, values_of) -> rrb.View | None:
+        drawn = []
+        for f in filters:
+            e = _estimate(products, station, f)
+            series = _finite(e.t_s, values_of(e))
+            if series[0].size:
+                drawn.append((paths.relative(origin, path_of(station, f, leaf)), series))
+        if not drawn:
+            return None
+        return style.time_series_view(
+            origin, title, [s for _, s in drawn], span, contents=[c for c, _ in drawn]
         )
 
-    return rrb.Grid(
-        across(paths.filter_error, paths.POS_M, "Position error (m)"),
-        across(paths.filter_error, paths.VEL_M_S, "Velocity error (m/s)"),
-        across(paths.filter_error, paths.LOS_M, "Error along the line of sight (m)"),
-        across(paths.filter_error, paths.CROSS_M, "Error across the line of sight (m)"),
-        across(paths.filter_error, paths.RANGE_M, "Range error (m)"),
-        across(paths.consistency, paths.NIS, "NIS"),
-        grid_columns=3,
-        name="Filters compared",
-    )
-
-
-def measurements_tab(station: str, filters: list[str]) -> rrb.Container:
-    """Raw measurements, gate rejections and every filter's innovation components."""
-    views: list[rrb.View] = [
-        rrb.TimeSeriesView(
-            origin=paths.measurements(station, paths.RANGE_KM), name="Measured range (km)"
+    views = [
+        across(paths.filter_error, paths.POS_M, "Position error (m)", lambda e: e.pos_err_m),
+        across(paths.filter_error, paths.VEL_M_S, "Velocity error (m/s)", lambda e: e.vel_err_m_s),
+        across(
+            paths.filter_error,
+            paths.LOS_M,
+            "Error along the line of sight (m)",
+            lambda e: e.los_err_m,
         ),
-        rrb.TimeSeriesView(
-            origin=paths.measurements(station, paths.AZ_DEG), name="Measured azimuth (deg)"
+        across(
+            paths.filter_error,
+            paths.CROSS_M,
+            "Error across the line of sight (m)",
+            lambda e: e.cross_err_m,
         ),
-        rrb.TimeSeriesView(
-            origin=paths.measurements(station, paths.EL_DEG), name="Measured elevation (deg)"
-        ),
+        across(paths.filter_error, paths.RANGE_M, "Range error (m)", lambda e: e.aer_err[:, 0]),
+        across(paths.consistency, paths.NIS, "NIS", lambda e: e.nis),
     ]
-    for f in filters:
-        views += [
-            rrb.TimeSeriesView(
-                origin=paths.residual(station, f, leaf),
-                name=f"{style.filter_label(f)} innovation {unit}",
+    views = [v for v in views if v is not None]
+    if not views:
+        return None
+    return rrb.Grid(*views, grid_columns=3, name="Filters compared")
+
+
+def measurements_tab(products: CoastProducts, station: str) -> rrb.Container | None:
+    """Raw range, azimuth and elevation, and the gate rejections of each filter (0/1)."""
+    m = _measurements(products, station)
+    if m is None or not m.t_s.size:
+        return None
+    span = station_pass(products, station)
+    views: list[rrb.View] = []
+    for leaf, values, title in (
+        (paths.RANGE_KM, m.range_m / 1000.0, "Measured range (km)"),
+        (paths.AZ_DEG, np.degrees(m.az_rad), "Measured azimuth (deg)"),
+        (paths.EL_DEG, np.degrees(m.el_rad), "Measured elevation (deg)"),
+    ):
+        series = _finite(m.t_s, values)
+        if series[0].size:
+            views.append(
+                style.time_series_view(paths.measurements(station, leaf), title, [series], span)
             )
-            for leaf, _, unit in _RESIDUAL_COMPONENTS.get(f, _RESIDUALS_AER)
-        ]
-    views.append(
-        rrb.TimeSeriesView(
-            origin=paths.measurements(station, paths.REJECTED), name="Rejected by the gate (0/1)"
+    names = [f for f in filter_names(products) if f in m.rejected]
+    names += [f for f in m.rejected if f not in names]
+    if names:
+        views.append(
+            style.time_series_view(
+                paths.measurements(station, paths.REJECTED),
+                "Rejected by each filter's gate (0/1)",
+                [(m.t_s, np.asarray(m.rejected[f], dtype=np.float64)) for f in names],
+                span,
+            )
         )
-    )
-    return rrb.Grid(*views, grid_columns=3, name="Measurements & innovations")
+    return rrb.Grid(*views, grid_columns=2, name="Measurements") if views else None
 
 
-def local_scene_view(station: str, filters: list[str]) -> rrb.View:
-    """The station's ENU frame (up is up): the 3σ ellipsoids (exact in the local frame) and the
-    estimated tracks; the camera follows the first filter's ellipsoid (hundreds of metres
-    against a pass of thousands of kilometres)."""
+def innovations_tab(
+    products: CoastProducts, station: str, filters: list[str]
+) -> rrb.Container | None:
+    """Each filter's innovation components: a row per filter (lkf_ca in ENU m, the others in
+    R m, Az mrad, El mrad)."""
+    span = station_pass(products, station)
+    views: list[rrb.View] = []
+    for f in filters:
+        e = _estimate(products, station, f)
+        for k, (leaf, scale, unit) in enumerate(_RESIDUAL_COMPONENTS.get(f, _RESIDUALS_AER)):
+            series = _finite(e.t_s, e.residual[:, k] * scale)
+            if series[0].size:
+                views.append(
+                    style.time_series_view(
+                        paths.residual(station, f, leaf),
+                        f"{style.filter_label(f)} innovation {unit}",
+                        [series],
+                        span,
+                    )
+                )
+    return rrb.Grid(*views, grid_columns=3, name="Innovations") if views else None
+
+
+def covariance_view(products: CoastProducts, station: str, filters: list[str]) -> rrb.View | None:
+    """Each filter's 3σ position ellipsoid about its estimate, relative to the truth (at the
+    axes' origin) in the station's ENU frame, up is up, on an East–North grid of a stated
+    spacing: the live ellipsoids at the cursor and, always shown, static lighter ones at
+    closest approach."""
+    step = covariance_grid_m(products, station)
+    at = _framing_cpa(products, station)
+    if step is None or at is None:
+        return None
+    # Looking at the truth from the south-west, above, far enough to hold the framing filter's
+    # ellipsoid at closest approach and its offset from the truth (about 4 of their sizes).
+    reach = float(at["half_m"].max() + np.linalg.norm(at["centre_m"]))
+    eye = _EYE_DIRECTION / np.linalg.norm(_EYE_DIRECTION) * _EYE_REACH * reach
     return rrb.Spatial3DView(
-        origin=paths.station_frame(station),
-        contents=[
-            paths.SUBTREE,
-            *(paths.include(paths.estimated_track(station, f)) for f in filters),
-        ],
-        name=f"{station} local ENU: track & 3σ ellipsoid",
+        origin=paths.covariance(station),
+        name=f"{station} 3σ ellipsoids, ENU, grid {step:g} m",
+        line_grid=rrb.LineGrid3D(visible=True, spacing=step),
         eye_controls=rrb.EyeControls3D(
-            tracking_entity=paths.ellipsoid(station, filters[0]), eye_up=(0.0, 0.0, 1.0)
+            position=tuple(eye), look_target=(0.0, 0.0, 0.0), eye_up=(0.0, 0.0, 1.0)
         ),
     )
 
 
 def station_tracking_tab(products: CoastProducts, station: str) -> rrb.Container:
     """One radar station: a tab per filter (primary first) with the paper's figures, then the
-    filters compared, the measurements and innovations, and the local 3-D scene."""
+    filters compared, the measurements, the innovations and the ENU covariance view."""
     filters = [
         f
         for f in filter_names(products)
@@ -690,33 +1027,68 @@ def station_tracking_tab(products: CoastProducts, station: str) -> rrb.Container
     primary = primary_filter(products)
     if primary in filters:
         filters = [primary, *(f for f in filters if f != primary)]
-    tabs: list[rrb.Container | rrb.View] = [filter_tab(products, station, f) for f in filters]
+    tabs: list[rrb.Container | rrb.View | None] = [
+        filter_tab(products, station, f) for f in filters
+    ]
     if len(filters) > 1:
-        tabs.append(filters_compared_tab(station, filters))
-    tabs.append(measurements_tab(station, filters))
+        tabs.append(filters_compared_tab(products, station, filters))
+    tabs.append(measurements_tab(products, station))
+    tabs.append(innovations_tab(products, station, filters))
     if filters and station in set(_station_ids(products)):
-        tabs.append(local_scene_view(station, filters))
+        tabs.append(covariance_view(products, station, filters))
     name = style.station_names(products.stations).get(station, station)
     title = f"Radar {station}" if name == station else f"Radar {station} · {name}"
-    return rrb.Tabs(*tabs, active_tab=0, name=title)
+    return rrb.Tabs(*(t for t in tabs if t is not None), active_tab=0, name=title)
 
 
-def pointing_tab() -> rrb.Container:
-    """Pointing from the prioritised source: one lane per station × chain, and its error."""
+def pointing_error_view(products: CoastProducts, station: str) -> rrb.View | None:
+    """One station's antenna pointing error (mrad) per chain, over its pointing samples."""
+    origin = paths.RADAR_POINTING_ERRORS
+    drawn = [
+        (
+            paths.relative(origin, paths.radar_pointing_error(p.station, p.chain)),
+            _finite(p.t_s, np.asarray(p.err_rad, dtype=np.float64) * 1e3),
+        )
+        for p in products.tracking.pointing
+        if p.station == station and p.t_s.size
+    ]
+    drawn = [(c, s) for c, s in drawn if s[0].size]
+    if not drawn:
+        return None
+    return style.time_series_view(
+        origin,
+        f"{station}: pointing error vs true line of sight (mrad)",
+        [s for _, s in drawn],
+        contents=[c for c, _ in drawn],
+    )
+
+
+def pointing_tab(products: CoastProducts) -> rrb.Container:
+    """Pointing from the prioritised source: one lane per station × chain over the whole coast
+    (source colours: the filter's for a radar, the chain's for an extrapolation), above each
+    station's pointing error."""
+    tracks = [p for p in products.tracking.pointing if p.t_s.size]
+    lanes = rrb.StateTimelineView(
+        origin=paths.POINTING_SOURCES,
+        name="Pointing source per station × chain",
+        time_view=style.time_axis(style.time_span(products.truth.t_s, *(p.t_s for p in tracks))),
+    )
+    errors = [pointing_error_view(products, s) for s in dict.fromkeys(p.station for p in tracks)]
+    errors = [v for v in errors if v is not None]
+    if not errors:
+        return rrb.Vertical(lanes, name="Pointing")
     return rrb.Vertical(
-        rrb.StateTimelineView(origin=paths.POINTING_SOURCES, name="Pointing source per chain"),
-        rrb.TimeSeriesView(
-            origin=paths.RADAR_POINTING_ERRORS,
-            name="Pointing error vs true line of sight (mrad)",
-        ),
-        row_shares=[1, 2],
+        lanes,
+        rrb.Grid(*errors, grid_columns=min(3, len(errors))),
+        row_shares=[1, 1],
         name="Pointing",
     )
 
 
 def tracking_tabs(products: CoastProducts) -> list[rrb.Container]:
-    """The top-level tabs after the overview: one per radar station, then "Pointing"."""
+    """The top-level tabs after the coast's own: one per radar station, then "Pointing"."""
+    tracks = [p for p in products.tracking.pointing if p.t_s.size]
     return [
         *(station_tracking_tab(products, s) for s in radar_stations(products)),
-        *([pointing_tab()] if products.tracking.pointing else []),
+        *([pointing_tab(products)] if tracks else []),
     ]
