@@ -7,6 +7,7 @@ checked through the loopback-only sink and command they would use.
 from __future__ import annotations
 
 import functools
+import itertools
 import re
 import shutil
 import uuid
@@ -234,9 +235,12 @@ def test_pointing_errors(rrd, products):
 
 
 def test_stations_static_or_moving(rrd, products):
+    passing = {w.station for w in products.windows}
     for st in products.stations:
         world_static = read_entity(rrd, f"/world/stations/{st.id}", static=True)
-        assert world_static["Points3D:labels"][0].to_list() == [st.name]
+        # Short labels (names collide at Earth scale), drawn only where the station sees it.
+        assert world_static["Points3D:labels"][0].to_list() == [st.id]
+        assert world_static["Points3D:show_labels"][0].to_list() == [st.id in passing]
         world = read_entity(rrd, f"/world/stations/{st.id}")
         geo = read_entity(rrd, f"/map/stations/{st.id}")
         if st.moving:
@@ -339,6 +343,184 @@ def test_blueprint_embedded(rrd, products):
     assert elevation["contents"].splitlines() == [
         f"+ $origin/{st.id}/el_deg" for st in products.stations
     ]
+    # The map includes all of /map (other layers, e.g. coastlines, join it).
+    (geo,) = [v for v in rrd_read.blueprint_views(rrd) if v["class"] == "Map"]
+    assert geo["contents"] == "$origin/**"
+
+
+def test_two_body_and_j2_errors_apart(rrd, products):
+    """Two-body (km) and J2 (m) errors on one linear axis flatten J2: one view per model, each
+    holding every chain of that model only."""
+    views = [
+        v
+        for v in rrd_read.blueprint_views(rrd)
+        if v["origin"] in ("/series/extrapolation_error_m", "/series/pointing_error_deg")
+    ]
+    for model in ("two_body", "j2"):
+        (err,) = [
+            v
+            for v in views
+            if v["origin"] == "/series/extrapolation_error_m" and model in v["contents"]
+        ]
+        assert err["contents"].splitlines() == [
+            f"+ $origin/{e.chain}/{model}" for e in products.extrapolations if e.model == model
+        ]
+    for v in views:
+        models = {line.rsplit("/", 1)[-1] for line in v["contents"].splitlines()}
+        assert len(models) == 1, v
+
+
+def test_recording_opens_paused_on_flight_time(products, tracked):
+    """The viewer lands at the timeline's first time (a blueprint cannot set the cursor): it
+    must not play away from there."""
+    for p in (products, tracked):
+        panel = coast.blueprint(p).time_panel
+        assert (panel.timeline, panel.play_state) == ("flight_time", "paused")
+    assert coast.blueprint(products, play_state="following").time_panel.play_state == "following"
+
+
+def _matches(query: str, origin: str, entity: str) -> bool:
+    """An entity matched by one line of a view's contents ("+ $origin/x", "$origin/**", …)."""
+    q = query.lstrip("+ ").replace("$origin", origin)
+    if q.endswith("/**"):
+        base = q[:-3]
+        return entity == base or entity.startswith(base + "/")
+    return entity == q
+
+
+def _shown(view: dict, logged: set[str]) -> set[str]:
+    lines = view.get("contents", "$origin/**").splitlines()
+    assert not any(line.startswith("-") for line in lines)
+    return {e for e in logged if any(_matches(q, view["origin"], e) for q in lines)}
+
+
+def _check_views_hold_logged_data(path: Path) -> list[dict]:
+    """Every view shows at least one logged entity, and every entity a view names (not a
+    ``/**`` subtree) is logged."""
+    logged = {e for e in rrd_read.entity_paths(path) if not e.startswith("/__properties")}
+    views = rrd_read.blueprint_views(path)
+    assert views
+    for v in views:
+        assert _shown(v, logged), f"{v['name']}: no logged entity under {v['origin']}"
+        for q in v.get("contents", "").splitlines():
+            if not q.endswith("/**"):
+                target = q.lstrip("+ ").replace("$origin", v["origin"])
+                assert target in logged, f"{v['name']}: {target} is not logged"
+    return views
+
+
+def _flight_times(path: Path, entity: str) -> np.ndarray:
+    df = read_entity(path, entity)
+    if df.is_empty() or "flight_time" not in df.columns:
+        return np.empty(0)
+    return df["flight_time"].dt.total_nanoseconds().to_numpy() / 1e9
+
+
+def _check_time_axes(path: Path, span: tuple[float, float]) -> None:
+    """Every time-series and state-lane view has an absolute x range inside the recording's
+    span, and holds logged samples inside it (nothing empty at any cursor)."""
+    logged = {e for e in rrd_read.entity_paths(path) if not e.startswith("/__properties")}
+    for v in rrd_read.blueprint_views(path):
+        if v["class"] not in ("TimeSeries", "StateTimeline"):
+            continue
+        lo, hi = v["view_range"]
+        assert span[0] - 1e-6 <= lo < hi <= span[1] + 1.0, v  # a lane may end one step late
+        t = np.concatenate([_flight_times(path, e) for e in _shown(v, logged)])
+        assert ((t >= lo - 1e-6) & (t <= hi + 1e-6)).any(), v["name"]
+        if v["class"] == "TimeSeries":
+            assert "legend" in v, v["name"]
+
+
+def test_every_view_holds_logged_data(rrd, products):
+    _check_views_hold_logged_data(rrd)
+    _check_time_axes(rrd, (products.truth.t_s[0], products.truth.t_s[-1]))
+
+
+def test_overview_spans_the_whole_coast(rrd, products):
+    span = (products.truth.t_s[0], products.truth.t_s[-1])
+    views = {v["origin"]: v for v in rrd_read.blueprint_views(rrd)}
+    for origin in (
+        "/series/altitude_km",
+        "/series/inertial_speed_m_s",
+        "/visibility",
+        "/series/look_angles",
+    ):
+        np.testing.assert_allclose(views[origin]["view_range"], span, atol=1e-6)
+
+
+def test_station_tabs_span_the_pass_and_only_seeing_stations(products, strict_rerun, tmp_path):
+    """A station tab per station that sees the vehicle, over its first AOS to last LOS; a
+    station that never does gets none (its azimuth and range are not logged)."""
+    blind = products.stations[0].id
+    p = replace(
+        products,
+        windows=[w for w in products.windows if w.station != blind],
+        look_angles=[
+            la if la.station != blind else replace(la, visible=np.zeros_like(la.visible))
+            for la in products.look_angles
+        ],
+    )
+    path = coast.write_recording(p, tmp_path / "blind.rrd")
+    views = _check_views_hold_logged_data(path)
+    assert not any(v["origin"].startswith(f"/series/look_angles/{blind}") for v in views)
+    static = read_entity(path, f"/world/stations/{blind}", static=True)
+    assert static["Points3D:show_labels"][0].to_list() == [False]
+    for st in {w.station for w in p.windows}:
+        ws = [w for w in p.windows if w.station == st]
+        mine = [v for v in views if v["origin"].startswith(f"/series/look_angles/{st}/")]
+        assert len(mine) == 4
+        for v in mine:
+            np.testing.assert_allclose(
+                v["view_range"], (min(w.aos_s for w in ws), max(w.los_s for w in ws)), atol=1e-6
+            )
+
+
+def test_colours_one_per_filter_and_chain():
+    groups = [style.FILTER_COLORS, style.CHAIN_COLORS, style.POINTING_CHAIN_COLORS]
+    every = [c for g in groups for c in g.values()] + [style.TRUTH_COLOR]
+    assert len(set(every)) == len(every)
+    for a, b in itertools.combinations(every, 2):
+        assert np.linalg.norm(np.subtract(a, b)) >= 60.0, (a, b)
+    # A pointing source wears its filter's or its chain's colour.
+    assert style.source_color("radar:OP1:ekf") == style.FILTER_COLORS["ekf"]
+    assert style.source_color("truth_start_j2") == style.CHAIN_COLORS["truth_start"]
+    assert style.source_color("gains_two_body") == style.CHAIN_COLORS["gains"]
+    assert style.source_color("elsewhere") is None
+
+
+def test_series_wear_their_chain_colour(rrd, products):
+    for ex in products.extrapolations:
+        df = read_entity(rrd, f"/series/extrapolation_error_m/{ex.chain}/{ex.model}", static=True)
+        colour = rr.components.Color(style.CHAIN_COLORS[ex.chain]).rgba
+        assert df["SeriesLines:colors"][0].to_list() == [colour]
+
+
+def test_legend_goes_where_the_lines_are_not():
+    t = np.linspace(0.0, 100.0, 101)
+    rising, falling = (t, t), (t, 100.0 - t)
+    assert style.legend_corner([rising], (0.0, 100.0)) == "LeftTop"
+    assert style.legend_corner([falling], (0.0, 100.0)) == "RightTop"
+    assert (
+        style.legend_corner([rising, falling], (0.0, 100.0)) == "RightTop"
+    )  # every corner crossed: the first
+    top = (t, np.where(t < 50, 1.0, 0.0))  # high left, low right
+    assert style.legend_corner([top, (t, 0.5 + 0 * t)], (0.0, 100.0)) == "RightTop"
+    high = (t, np.full_like(t, 1.0))
+    low = (t[:30], np.zeros(30))  # only on the left
+    assert style.legend_corner([high, low], (0.0, 100.0)) == "RightBottom"
+    one = style.plot_legend([rising], (0.0, 100.0))
+    assert one.visible.pa_array.to_pylist() == [False]
+
+
+def test_nice_step():
+    assert [style.nice_step(x) for x in (0.7, 1.0, 3.9, 5.0, 19.0, 430.0)] == [
+        0.5,
+        1.0,
+        2.0,
+        5.0,
+        10.0,
+        200.0,
+    ]
 
 
 def test_blueprint_builds(products):
@@ -440,6 +622,12 @@ def tracking_paths(p: CoastProducts) -> set[str]:
         paths.add(f"/world/tracking/{est.station}/{est.filter}/track")
         paths.add(f"/world/tracking/{est.station}/frame")
         paths.add(f"/world/tracking/{est.station}/frame/{est.filter}/ellipsoid")
+        cov = f"/covariance/{est.station}"
+        paths |= {cov, f"{cov}/{est.filter}/ellipsoid_3sigma", f"{cov}/{est.filter}/estimate"}
+        paths |= {
+            f"{cov}/{est.filter}/at_cpa/ellipsoid_3sigma",
+            f"{cov}/{est.filter}/at_cpa/estimate",
+        }
     for pt in tp.pointing:
         paths.add(f"/pointing_source/{pt.station}/{pt.chain}")
         paths.add(f"/series/pointing_err_mrad/{pt.station}/{pt.chain}")
@@ -701,12 +889,20 @@ def test_tracking_without_truth_has_no_errors(tracked, strict_rerun, tmp_path):
         for e in tracked.tracking.estimates
     ]
     p = replace(tracked, tracking=replace(tracked.tracking, estimates=blind, has_truth=False))
-    paths = rrd_read.entity_paths(coast.write_recording(p, tmp_path / "blind.rrd"))
+    path = coast.write_recording(p, tmp_path / "blind.rrd")
+    paths = rrd_read.entity_paths(path)
     assert "/tracking/BIAK/ekf/error/range_m" not in paths
     assert "/tracking/BIAK/ekf/error/range_m_plus3sigma" not in paths
     assert "/tracking/BIAK/ekf/consistency/nees_pos" not in paths
     assert "/tracking/BIAK/ekf/consistency/nis" in paths
     assert "/world/tracking/BIAK/frame/ekf/ellipsoid" in paths
+    # Its views: residuals and NIS instead of the error figures, each of logged data; the
+    # covariance view centres the ellipsoids (no truth to be relative to) and has no estimate.
+    assert "/covariance/BIAK/ekf/ellipsoid_3sigma" in paths
+    assert "/covariance/BIAK/ekf/estimate" not in paths
+    views = _check_views_hold_logged_data(path)
+    assert not any("/error" in v["origin"] for v in views)
+    _check_time_axes(path, (p.truth.t_s[0], p.truth.t_s[-1]))
 
 
 def test_tracked_writes_read_back_identically(tracked_rrd, tracked, strict_rerun, tmp_path):
@@ -717,9 +913,10 @@ def test_tracked_writes_read_back_identically(tracked_rrd, tracked, strict_rerun
         assert df.equals(second[key]), key
 
 
-def test_untracked_blueprint_root_unchanged(products):
+def test_untracked_blueprint_tabs(products):
     root = coast.blueprint(products).root_container
-    assert isinstance(root, rr.blueprint.Horizontal)
+    assert isinstance(root, rr.blueprint.Tabs) and root.active_tab == 0
+    assert [c.name for c in root.contents] == ["Overview", "Extrapolation", "Stations"]
 
 
 def test_tracking_blueprint_structure(tracked):
@@ -728,25 +925,29 @@ def test_tracking_blueprint_structure(tracked):
     names = [c.name for c in root.contents]
     assert names == [
         "Overview",
+        "Extrapolation",
+        "Stations",
         "Radar BIAK · Biak",
         "Radar SHIP_FIJI · SCI Nalanda (ship)",
         "Pointing",
     ]
-    biak = root.contents[1]
-    assert [c.name for c in biak.contents] == [
+    biak = root.contents[3]
+    assert [c.name for c in biak.contents][:6] == [
         "EKF (primary)",  # summary["primary_filter"] first
         "LKF CA",
         "LKF polar",
         "Filters compared",
-        "Measurements & innovations",
-        "BIAK local ENU: track & 3σ ellipsoid",
+        "Measurements",
+        "Innovations",
     ]
+    assert biak.contents[6].name.startswith("BIAK 3σ ellipsoids, ENU, grid ")
     assert biak.active_tab == 0
     primary = biak.contents[0]
     assert isinstance(primary, rr.blueprint.Grid) and len(primary.contents) == 9
     assert len(biak.contents[2].contents) == 8  # lkf_polar: no full-state NEES plot
+    assert len(biak.contents[5].contents) == 9  # 3 filters × 3 innovation components
     no_primary = replace(tracked, summary=tracked.summary.replaced(primary_filter=None))
-    first = coast.blueprint(no_primary).root_container.contents[1].contents[0]
+    first = coast.blueprint(no_primary).root_container.contents[3].contents[0]
     assert first.name == "LKF CA (primary)"  # the first filter when the summary names none
 
 
@@ -772,7 +973,51 @@ def test_tracking_blueprint_views(tracked_rrd, tracked):
     assert ("StateTimeline", "/pointing_source") in classes
     assert ("TimeSeries", "/series/pointing_err_mrad") in classes
     for st in ("BIAK", "SHIP_FIJI"):
-        assert ("3D", f"/world/tracking/{st}/frame") in classes
+        assert ("3D", f"/covariance/{st}") in classes
     # The existing views are all still there.
     assert {("3D", "/world"), ("Map", "/map"), ("StateTimeline", "/visibility")} <= classes
     assert rrd_read.blueprint_timeline(tracked_rrd) == "flight_time"
+
+
+def test_tracked_views_hold_logged_data(tracked_rrd, tracked):
+    _check_views_hold_logged_data(tracked_rrd)
+    _check_time_axes(tracked_rrd, (tracked.truth.t_s[0], tracked.truth.t_s[-1]))
+
+
+def test_radar_views_span_the_pass(tracked_rrd, tracked):
+    """Every view of a radar station's tab shows its first to last measurement."""
+    for m in tracked.tracking.measurements:
+        pass_s = (m.t_s[0], m.t_s[-1])
+        mine = [
+            v
+            for v in rrd_read.blueprint_views(tracked_rrd)
+            if v["origin"].startswith(f"/tracking/{m.station}/")
+            or v["origin"] == f"/tracking/{m.station}"
+        ]
+        assert len(mine) >= 30
+        for v in mine:
+            np.testing.assert_allclose(v["view_range"], pass_s, atol=1e-6, err_msg=v["name"])
+
+
+def test_covariance_about_the_truth(tracked_rrd, tracked):
+    """The ellipsoid's centre is the estimate minus the truth in the station's ENU frame; the
+    static one is the sample nearest the smallest measured range."""
+    est = next(e for e in tracked.tracking.estimates if e.station == "BIAK" and e.filter == "ekf")
+    df = read_entity(tracked_rrd, "/covariance/BIAK/ekf/ellipsoid_3sigma")
+    centres = column_values(df, "Ellipsoids3D:centers")
+    t = df["flight_time"].dt.total_nanoseconds().to_numpy() / 1e9
+    idx = np.searchsorted(est.t_s, t)
+    r_truth = tracked.truth.r_ecef_m[np.searchsorted(tracked.truth.t_s, t)]
+    st = next(s for s in tracked.stations if s.id == "BIAK")
+    lat, lon = np.radians(st.lat_deg[0]), np.radians(st.lon_deg[0])
+    east = np.array([-np.sin(lon), np.cos(lon), 0.0])
+    north = np.array([-np.sin(lat) * np.cos(lon), -np.sin(lat) * np.sin(lon), np.cos(lat)])
+    up = np.cross(east, north)
+    rel = est.r_ecef_m[idx] - r_truth
+    want = np.column_stack([rel @ east, rel @ north, rel @ up])
+    np.testing.assert_allclose(centres, want, atol=0.05)  # float32 of ≤ km offsets
+    np.testing.assert_allclose(np.linalg.norm(want, axis=1), est.pos_err_m[idx], rtol=1e-9)
+    m = next(m for m in tracked.tracking.measurements if m.station == "BIAK")
+    k = int(np.argmin(np.abs(t - m.t_s[np.argmin(m.range_m)])))
+    cpa = read_entity(tracked_rrd, "/covariance/BIAK/ekf/at_cpa/ellipsoid_3sigma", static=True)
+    np.testing.assert_allclose(column_values(cpa, "Ellipsoids3D:centers")[0], centres[k], atol=1e-3)

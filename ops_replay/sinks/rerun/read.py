@@ -143,12 +143,50 @@ def _last(df: pl.DataFrame, column: str) -> str | None:
     return None if value is None or not len(value) else str(value[0])
 
 
-def blueprint_views(path: str | Path) -> list[dict[str, str]]:
+_CORNERS = {1: "LeftTop", 2: "RightTop", 3: "LeftBottom", 4: "RightBottom"}
+
+
+def _last_arrow(chunk: Any, column: str) -> Any:
+    """The last non-null cell of a blueprint property column, read with pyarrow (polars cannot
+    load the union of a time-range boundary)."""
+    batch = chunk.to_record_batch()
+    if column not in batch.schema.names:
+        return None
+    cells = [c for c in batch.column(column).to_pylist() if c]
+    return cells[-1][0] if cells else None
+
+
+def _view_property(view: dict[str, Any], chunk: Any) -> None:
+    """``view_range`` (start, end) in seconds of an absolute time axis (None for an infinite
+    end), ``legend`` (a corner name, or "hidden")."""
+    kind = chunk.entity_path.rsplit("/", 1)[-1]
+    if kind == "TimeAxis":
+        vr = _last_arrow(chunk, "TimeAxis:view_range")
+        if vr is not None:
+            view["view_range"] = tuple(
+                None if vr.get(k) is None else vr[k] / 1e9 for k in ("start", "end")
+            )
+    elif kind == "PlotLegend":
+        visible = _last_arrow(chunk, "PlotLegend:visible")
+        corner = _last_arrow(chunk, "PlotLegend:corner")
+        if visible is False:
+            view["legend"] = "hidden"
+        elif corner is not None:
+            view["legend"] = _CORNERS.get(corner, str(corner))
+
+
+def blueprint_views(path: str | Path) -> list[dict[str, Any]]:
     """The views of the first embedded blueprint, sorted by class and origin, e.g.
     ``{"class": "TimeSeries", "origin": "/series/altitude_km", "name": "Altitude (km)",
-    "contents": "+ $origin/**"}``. Empty when the file holds no blueprint."""
-    views: dict[str, dict[str, str]] = {}
+    "contents": "+ $origin/**", "view_range": (405.0, 2005.0), "legend": "hidden"}`` (the last
+    two where set: the x range in seconds of a time series or state timeline, the plot legend).
+    Empty when the file holds no blueprint."""
+    views: dict[str, dict[str, Any]] = {}
     for chunk in _blueprint_chunks(path, "/view/**"):
+        depth = chunk.entity_path.count("/")
+        if depth > 2 and not chunk.entity_path.endswith("/ViewContents"):
+            _view_property(views.setdefault(chunk.entity_path.rsplit("/", 1)[0], {}), chunk)
+            continue
         df = _frame(chunk)
         if chunk.entity_path.endswith("/ViewContents"):
             query = df["ViewContents:query"][-1].to_list() if df.height else []
