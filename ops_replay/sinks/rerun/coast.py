@@ -5,8 +5,9 @@ Whole arrays go through ``send_columns``; what does not change is logged ``stati
 Timelines on every temporal column: ``flight_time`` and ``utc`` (:mod:`.stream`). Entity
 paths (:mod:`.paths`; the 3-D world is ECEF in metres):
 
-- ``/world``: the WGS-84 Earth (static ellipsoid), the stations (Points3D, label = name;
-  static unless the station moves, then on the truth grid), the truth's track (static line
+- ``/world``: the WGS-84 Earth (static ellipsoid), the stations (Points3D, label = id, drawn
+  only for a station that sees the vehicle; static unless the station moves, then on the truth
+  grid), the truth's track (static line
   strip) and the vehicle (one row per truth sample), each extrapolation's track;
 - ``/map``: the ground track (static, split at ±180°), the stations, the vehicle;
 - ``/series``: altitude (km) and inertial speed; each extrapolation's error (m); per station
@@ -17,11 +18,14 @@ paths (:mod:`.paths`; the 3-D world is ECEF in metres):
   refined AOS/LOS, static StateConfiguration; ``/events``: TextLog;
 - the ``scenario`` recording property (name, hash, seed, study, description, lift-off).
 
-Series entities carry a static ``SeriesLines`` (name and colour) for a readable legend.
+Series entities carry a static ``SeriesLines`` (name and colour: one per chain, filter and
+pointing chain, :mod:`.style`) for a readable legend.
 
-Default blueprint (:func:`blueprint`): without tracking, the overview alone (3-D and map on the
-left; plot tabs, visibility lanes and events on the right). With tracking, top-level tabs:
-"Overview" (active), one "Radar {S}" tab per radar station and "Pointing" (:mod:`.tracking`).
+Default blueprint (:func:`blueprint`, ``docs/viewer.md``): top-level tabs "Overview" (active:
+3-D and map; altitude, speed, visibility lanes, events), "Extrapolation" (two-body and J2
+apart), "Stations", and with tracking one "Radar {S}" tab per radar station and "Pointing"
+(:mod:`.tracking`). It opens paused at the timeline's first time; every time-series and
+lane view shows its whole pass or phase, and views exist only for logged entities.
 
 :func:`write_recording` writes the file, then optionally streams to a viewer
 (:func:`ops_replay.sinks.rerun.stream.write_streams`).

@@ -21,6 +21,10 @@ paths in :mod:`.paths` (``/tracking/{S}/…``, ``/world/tracking/{S}/…``, ``/p
   (Transform3D ENU→ECEF at the station, static, or at the estimate times for a moving one, and
   a static TransformAxes3D) holding each filter's 3σ position ellipsoid at every estimate,
   centred in ENU metres;
+- covariance (``/covariance/{S}``): each filter's 3σ position ellipsoid centred at its estimate
+  relative to the truth, in the station's ENU axes (metres), with the estimate as a point (with
+  truth only; centred at zero without), at every estimate and static at closest approach (the
+  smallest measured range); a static TransformAxes3D, one grid step long, at the truth;
 - pointing: the selected source per station × chain (StateChange at the first sample and each
   switch, ``"none"`` where the track has a gap or ends; static StateConfiguration) and the
   angle to the true line of sight (mrad).
@@ -33,12 +37,14 @@ The ellipsoid is logged at every estimate (10 Hz: a few ten thousand rows, cheap
 station's ENU frame, so its float32 centre (≤ 3000 km) resolves ≈ 0.25 m and its shape and
 orientation are exact; ECEF-scale float32 would be 0.5 m everywhere.
 
-Blueprint: one "Radar {S}" tab per radar station — one tab per filter, the primary filter
-(``summary["primary_filter"]``, else the first) first and marked "(primary)": a 3-column grid
-of Figs 3–5, Fig. 6, along vs across the line of sight (with the single-look cross-range), NIS,
-position NEES and state NEES with their χ² bounds; then "Filters compared", "Measurements &
-innovations" and a 3-D view in the station's ENU frame whose camera follows the primary
-filter's ellipsoid — and a "Pointing" tab: the source lanes above the pointing error.
+Blueprint: one "Radar {S}" tab per radar station, every plot over the station's first to last
+measurement — one tab per filter, the primary filter (``summary["primary_filter"]``, else the
+first) first and marked "(primary)": a 3-column grid of Figs 3–5, Fig. 6, along vs across the
+line of sight (with the single-look cross-range), NIS, position NEES and state NEES with their
+χ² bounds; then "Filters compared", "Measurements", "Innovations" and the covariance view
+(grid spacing in its title, looking at the truth) — and a "Pointing" tab: the source lanes
+(coloured by the source's filter or chain) above each station's pointing error. Only logged
+series get a view.
 """
 
 from __future__ import annotations
