@@ -14,7 +14,9 @@ from ops_replay.sinks.rerun import paths
 
 PACKAGE = Path(rerun_sinks.__file__).parent
 # paths.py spells them; read.py only reads Rerun's own blueprint store ("/view/**", …).
-SPELLERS = {"paths.py", "read.py"}
+# paths.py spells the recording's entity paths; read.py and viewer_check.py read the blueprint
+# store's own paths (/container/…, /view/…, /viewport) as the viewer writes them.
+SPELLERS = {"paths.py", "read.py", "viewer_check.py"}
 
 
 def _docstrings(tree: ast.AST) -> set[int]:
