@@ -48,7 +48,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from ...products.esscan import CaseProfile, EsscanProducts
-from . import paths, style
+from . import paths, review, style
 from .stream import (
     duration_column,
     log_series,
@@ -82,6 +82,14 @@ _EDGE_COLORS: dict[str, Rgb] = {"open": (46, 204, 113), "close": (231, 76, 60)}
 _SUN_COLOR: Rgb = (255, 200, 0)
 _AXIS_COLORS: list[Rgb] = [(255, 0, 0), (0, 255, 0), (0, 128, 255)]
 _SUNLIT_COLOR, _SHADOW_COLOR = 0xF1C40FFF, 0x34495EFF
+_AMF_COLORS: dict[str, Rgb] = {  # one per reading, named in the views' titles
+    "es_roll": (231, 76, 60),  # red
+    "es_pitch": (241, 196, 15),  # yellow
+    "dss_yaw": (52, 152, 219),  # blue
+    "dss_pitch": (155, 89, 182),  # purple
+}
+PICTURE_DIM = 0.45
+"""Brightness of the picture outside the window of the active constraints."""
 
 
 def _color(i: int) -> Rgb:
@@ -205,7 +213,8 @@ def _log_case(rec: rr.RecordingStream, p: EsscanProducts, i: int, c: CaseProfile
         (paths.DSS_YAW_DEG, a.dss_yaw_series_rad, "DSS yaw (deg)"),
         (paths.DSS_PITCH_DEG, a.dss_pitch_series_rad, "DSS pitch (deg)"),
     ):
-        _series(rec, paths.amf(c.label, leaf), aidx, values * _DEG, name, color)
+        key = leaf.removesuffix("_deg")
+        _series(rec, paths.amf(c.label, leaf), aidx, values * _DEG, name, _AMF_COLORS[key])
 
 
 def _log_world(rec: rr.RecordingStream, p: EsscanProducts) -> None:
@@ -265,7 +274,7 @@ def year_picture(p: EsscanProducts) -> np.ndarray:
     finite = es[np.isfinite(es)]
     lo, hi = (finite.min(), finite.max()) if finite.size else (0.0, 1.0)
     rgb = style.colormap((es - lo) / max(hi - lo, 1e-9)).astype(float)
-    rgb[~g.feasible.T] *= 0.45
+    rgb[~g.feasible.T] *= PICTURE_DIM
     return rgb.astype(np.uint8)
 
 
@@ -318,6 +327,8 @@ def _log_year(rec: rr.RecordingStream, p: EsscanProducts) -> None:
         )
     _log_inclination_evidence(rec, p, idx)
     rec.log(paths.YEAR_PICTURE, rr.Image(year_picture(p), color_model="RGB"), static=True)
+    _log_picture_axes(rec, p)
+    _log_year_charts(rec, p)
     # The values themselves (minutes; NaN where ES visibility starts after the deadline), as a
     # depth image so that hovering shows the number. (A Tensor would be its union-typed buffer,
     # which polars cannot load back.)
@@ -445,89 +456,281 @@ def send_all(rec: rr.RecordingStream, p: EsscanProducts) -> None:
     _log_notes(rec, p)
 
 
+# --- the year as static charts ------------------------------------------------------------
+
+YEAR_CHARTS: dict[str, str] = {
+    "window": "Window open/close (UT h)",
+    "es_start": "ES start at the window edges (min after injection)",
+    "sun_angle": "Sun angle from node at the window edges (deg)",
+    "eclipse": "Eclipse at the window edges (min)",
+    "dv_penalty": "ΔV penalty per target inclination (m/s); paper's favourable days at 0",
+    "dv_penalty_by_model": "ΔV penalty, every inclination model (m/s)",
+    "node_rotation": "Node rotation to the target: |Ω_TO − target node| at window mid (deg)",
+    "crossing_from_apogee": "Where the AMF can reach the target plane: from apogee (deg)",
+}
+"""The year's charts (``/year/charts/{key}``) and their view titles."""
+YEAR_TABS: dict[str, tuple[str, ...]] = {
+    "Year: window": ("window", "es_start", "sun_angle", "eclipse"),
+    "Year: inclination": (
+        "dv_penalty",
+        "dv_penalty_by_model",
+        "node_rotation",
+        "crossing_from_apogee",
+    ),
+}
+_Y_UNITS = {
+    "window": "h",
+    "es_start": "min",
+    "sun_angle": "°",
+    "eclipse": "min",
+    "dv_penalty": "m/s",
+    "dv_penalty_by_model": "m/s",
+    "node_rotation": "°",
+    "crossing_from_apogee": "°",
+}
+
+
+def year_chart_series(p: EsscanProducts) -> dict[str, list[review.ChartSeries]]:
+    """The lines of each year chart: the same values as the ``/year/…`` Scalars, x the day
+    index (0 = the first date)."""
+    w, inc = p.window, p.inclination
+    x = np.arange(len(w.day_utc_ns), dtype=float)
+    S = review.ChartSeries
+    out: dict[str, list[review.ChartSeries]] = {
+        "window": [
+            S("open (UT h)", x, _hours(w.open_utc_ns, w.day_utc_ns), _EDGE_COLORS["open"]),
+            S("close (UT h)", x, _hours(w.close_utc_ns, w.day_utc_ns), _EDGE_COLORS["close"]),
+        ],
+    }
+    for key, attr, scale, what in (
+        ("es_start", "es_start_{}_s", 1 / 60, "ES start at {} (min)"),
+        ("sun_angle", "sun_angle_{}_rad", _DEG, "sun angle at {} (deg)"),
+        ("eclipse", "eclipse_{}_s", 1 / 60, "eclipse at {} (min, " + p.shadow_model + ")"),
+    ):
+        out[key] = [
+            S(what.format(e), x, getattr(w, attr.format(e)) * scale, _EDGE_COLORS[e]) for e in EDGES
+        ]
+    xi = np.arange(len(inc.day_utc_ns), dtype=float)
+    incs = [float(np.degrees(i)) for i in inc.target_inclinations_rad]
+    out["dv_penalty"] = [
+        S(f"ΔV penalty {d:.1f}° (m/s)", xi, inc.dv_penalty_m_s[k], _color(k))
+        for k, d in enumerate(incs)
+    ]
+    for k, d in enumerate(incs):
+        days = _paper_favourable_days(p, d)
+        if days.size:
+            line = np.full(xi.size, np.nan)
+            line[days] = 0.0
+            out["dv_penalty"].append(
+                S(f"paper's favourable period {d:.1f}° (Table 3)", xi, line, _color(k))
+            )
+    out["dv_penalty_by_model"] = [
+        S(f"{model} {d:.1f}° (m/s)", xi, pens[k], _color(m * len(incs) + k))
+        for m, (model, pens) in enumerate(sorted(inc.model_dv_penalty_m_s.items()))
+        for k, d in enumerate(incs)
+    ]
+    out["node_rotation"] = [
+        S("|Ω_TO − target node| (deg)", xi, np.degrees(inc.node_rotation_rad), style.BOUND_GREY)
+    ]
+    out["crossing_from_apogee"] = [
+        S(f"target {d:.1f}° (deg)", xi, np.degrees(inc.crossing_from_apogee_rad[k]), _color(k))
+        for k, d in enumerate(incs)
+    ]
+    return out
+
+
+def _log_year_charts(rec: rr.RecordingStream, p: EsscanProducts) -> None:
+    ticks = review.month_ticks(p.window.day_utc_ns)
+    n = len(p.window.day_utc_ns)
+    for key, series in year_chart_series(p).items():
+        review.log_chart(
+            rec,
+            paths.year_chart(key),
+            series,
+            x_range=(0.0, float(n - 1)),
+            x_ticks=ticks,
+            y_unit=_Y_UNITS[key],
+        )
+
+
+def _log_picture_axes(rec: rr.RecordingStream, p: EsscanProducts) -> None:
+    """Axes, units and the colour key of the ES-start picture (x: date, y: injection UT)."""
+    g = p.grid
+    n_days, n_cand = g.es_start_s.shape
+    xt, xl = review.month_ticks(g.day_utc_ns)
+    hours = g.offset_s / 3600.0
+    ht = review.nice_ticks(float(hours.min()), float(hours.max()), 6)
+    ht = ht[(ht >= hours.min()) & (ht <= hours.max())]
+    rows = np.interp(ht, hours, np.arange(n_cand, dtype=float)) + 0.5
+    review.image_axes(
+        rec,
+        paths.YEAR_PICTURE_AXES,
+        width_px=n_days,
+        height_px=n_cand,
+        x_ticks=(xt + 0.5, xl),
+        y_ticks=(rows, [f"{h:g} h" for h in ht]),
+        x_title="date",
+        y_title="injection (UT)",
+    )
+    es = g.es_start_s / 60.0
+    finite = es[np.isfinite(es)]
+    lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+    ramp = style.colormap(np.linspace(0.0, 1.0, 256))
+    review.colour_bar(
+        rec,
+        paths.YEAR_PICTURE_KEY,
+        ramp,
+        lo=lo,
+        hi=hi,
+        unit="ES start (min after injection)",
+        x_px=n_days + n_days / 25.0,
+        height_px=float(n_cand),
+        extra=[
+            "black: no ES start before the calibration deadline",
+            f"dimmed (×{PICTURE_DIM}): outside the window of the active constraints",
+        ],
+    )
+
+
 # --- blueprint -----------------------------------------------------------------------------
 
 
-def case_views(label: str) -> rrb.Container:
-    """One case: chord, β + ξ against the FOV limit, altitude, the lanes, AMF readings."""
+def _case_range(c: CaseProfile) -> tuple[float, float]:
+    return float(c.t_s[0]), float(c.t_s[-1])
+
+
+def _amf_range(c: CaseProfile) -> tuple[float, float]:
+    return float(c.amf.t_s[0]), float(c.amf.t_s[-1])
+
+
+def _ts_view(origin, name, t_range, x, ys, contents=None) -> rrb.TimeSeriesView:
+    """A time-series view showing ``t_range`` (s), its legend where the data ``(x, ys)``
+    are not (hidden for one series, or when the data cross every corner: the title names
+    the series)."""
+    corner = review.quiet_corner([x] * len(ys), ys, t_range) if len(ys) > 1 else None
+    kw = {} if contents is None else {"contents": contents}
+    return rrb.TimeSeriesView(
+        origin=origin,
+        name=name,
+        axis_x=review.duration_axis(*t_range),
+        plot_legend=review.legend(corner),
+        **kw,
+    )
+
+
+def case_views(c: CaseProfile, half_fov_rad: float) -> rrb.Container:
+    """One case: chord, β + ξ against the FOV limit, altitude, the lanes, AMF readings; each
+    over the whole profile (the AMF readings over their own phase, around the second apogee)."""
+    label = c.label
     base = paths.case(label)
+    t_range = _case_range(c)
 
     def at(leaf: str) -> str:
         return paths.case(label, leaf)
 
+    a = c.amf
+    amf_range = _amf_range(c)
     return rrb.Vertical(
-        rrb.TimeSeriesView(origin=at(paths.CHORD_DEG), name="Chord width 2ξ (deg)"),
-        rrb.TimeSeriesView(
-            origin=base,
+        _ts_view(at(paths.CHORD_DEG), "Chord width 2ξ (deg)", t_range, c.t_s, [c.chord_rad]),
+        _ts_view(
+            base,
+            f"β + ξ vs the FOV limit {np.degrees(half_fov_rad):g}° (flat grey line), deg",
+            t_range,
+            c.t_s,
+            [c.beta_plus_xi_rad, np.full(c.t_s.size, half_fov_rad)],
             contents=[
                 paths.include(at(paths.BETA_PLUS_XI_DEG)),
                 paths.include(at(paths.FOV_LIMIT_DEG)),
             ],
-            name="β + ξ vs FOV limit (deg)",
         ),
-        rrb.TimeSeriesView(origin=at(paths.ALT_KM), name="Altitude (km)"),
+        _ts_view(at(paths.ALT_KM), "Altitude (km)", t_range, c.t_s, [c.alt_m]),
         rrb.StateTimelineView(
             origin=base,
             contents=[
                 paths.include(at(paths.CASE_VISIBILITY)),
                 paths.include(at(paths.CASE_ECLIPSE)),
             ],
-            name="Lanes",
+            name="Lanes: Earth in the ES FOV, shadow",
+            time_view=review.duration_axis(*t_range),
         ),
-        rrb.TimeSeriesView(origin=paths.amf(label), name="AMF#1 expected ES/DSS (deg)"),
+        rrb.Horizontal(
+            _ts_view(
+                paths.amf(label),
+                "AMF#1 expected ES roll (red), pitch (yellow), deg, around apogee 2",
+                amf_range,
+                a.t_s,
+                [a.es_roll_rad, a.es_pitch_rad],
+                contents=[
+                    paths.include(paths.amf(label, paths.ES_ROLL_DEG)),
+                    paths.include(paths.amf(label, paths.ES_PITCH_DEG)),
+                ],
+            ),
+            _ts_view(
+                paths.amf(label),
+                "AMF#1 expected DSS yaw (blue), pitch (purple), deg, around apogee 2",
+                amf_range,
+                a.t_s,
+                [a.dss_yaw_series_rad, a.dss_pitch_series_rad],
+                contents=[
+                    paths.include(paths.amf(label, paths.DSS_YAW_DEG)),
+                    paths.include(paths.amf(label, paths.DSS_PITCH_DEG)),
+                ],
+            ),
+        ),
+        row_shares=[1.0, 1.0, 1.0, 1.0, 1.4],
         name=label,
     )
 
 
-def year_views() -> rrb.Container:
-    return rrb.Horizontal(
-        rrb.Vertical(
-            rrb.TimeSeriesView(
-                origin=paths.YEAR,
-                contents=[paths.include(paths.OPEN_UTC_H), paths.include(paths.CLOSE_UTC_H)],
-                name="Window open/close (UT h)",
-            ),
-            rrb.TimeSeriesView(origin=paths.SUN_ANGLE, name="Sun angle from node (deg)"),
-            rrb.TimeSeriesView(origin=paths.ECLIPSE_MIN, name="Eclipse (min)"),
-            rrb.TimeSeriesView(origin=paths.DV_PENALTY, name="ΔV penalty (m/s)"),
-        ),
-        rrb.Vertical(
-            rrb.TimeSeriesView(
-                origin=paths.DV_PENALTY_BY_MODEL, name="ΔV penalty, every model (m/s)"
-            ),
-            rrb.TimeSeriesView(
-                origin=paths.YEAR,
-                contents=[paths.include(paths.NODE_ROTATION)],
-                name="Node rotation to the target (deg)",
-            ),
-            rrb.TimeSeriesView(
-                origin=paths.CROSSING_FROM_APOGEE,
-                name="Where the AMF can reach the target plane: from apogee (deg)",
-            ),
-        ),
-        rrb.Spatial2DView(
-            origin=paths.YEAR,
-            contents=[paths.include(paths.YEAR_PICTURE)],
-            name="ES start: day × injection time",
-        ),
-        name="Year",
+def _year_of(p: EsscanProducts) -> str:
+    first = np.datetime64(int(p.window.day_utc_ns[0]), "ns").astype("datetime64[D]")
+    return str(first.item().year)
+
+
+def _chart_view(key: str, year: str) -> rrb.Spatial2DView:
+    return rrb.Spatial2DView(
+        origin=paths.year_chart(key),
+        name=f"{YEAR_CHARTS[key]}, {year}",
+        visual_bounds=review.chart_bounds(),
     )
 
 
+def year_views(p: EsscanProducts) -> list[rrb.Container | rrb.View]:
+    """The year, static (it shows on every timeline): two tabs of charts, one of the picture."""
+    year = _year_of(p)
+    tabs: list[rrb.Container | rrb.View] = [
+        rrb.Grid(*(_chart_view(k, year) for k in keys), grid_columns=2, name=name)
+        for name, keys in YEAR_TABS.items()
+    ]
+    tabs.append(
+        rrb.Spatial2DView(
+            origin=paths.YEAR,
+            contents=[
+                paths.include(paths.YEAR_PICTURE),
+                paths.include(paths.YEAR_PICTURE_AXES + "/**"),
+                paths.include(paths.YEAR_PICTURE_KEY + "/**"),
+            ],
+            name=f"Year: ES start over date × injection time (min after injection), {year}",
+        )
+    )
+    return tabs
+
+
 def blueprint(p: EsscanProducts) -> rrb.Blueprint:
-    """Default layout: the cases (tabs) and the 3-D orbit; the year in its own tab."""
+    """Default layout: the cases (tabs) and the 3-D orbit over the whole profiles on
+    ``time_since_injection`` (paused at injection); the year in static tabs of its own."""
     return rrb.Blueprint(
         rrb.Tabs(
             rrb.Horizontal(
-                rrb.Tabs(*(case_views(c.label) for c in p.cases), name="Cases"),
+                rrb.Tabs(*(case_views(c, p.half_fov_rad) for c in p.cases), name="Cases"),
                 rrb.Spatial3DView(origin=paths.WORLD, name="Orbit, Sun and body axes (km)"),
                 column_shares=[3, 2],
                 name="Profiles",
             ),
-            year_views(),
+            *year_views(p),
             active_tab=0,
         ),
-        rrb.TimePanel(timeline=TIME_SINCE_INJECTION, state="expanded"),
+        rrb.TimePanel(timeline=TIME_SINCE_INJECTION, state="expanded", play_state="paused"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.BlueprintPanel(state="collapsed"),
     )

@@ -217,6 +217,9 @@ NODE_ROTATION = "/year/node_rotation_deg"
 CROSSING_FROM_APOGEE = "/year/crossing_from_apogee_deg"
 YEAR_PICTURE = "/year/picture"
 ES_START_GRID = "/year/es_start_min_grid"
+YEAR_CHARTS = "/year/charts"
+YEAR_PICTURE_AXES = "/year/picture_axes"
+YEAR_PICTURE_KEY = "/year/picture_key"
 
 # /cases/{label}/{leaf}: ALT_KM and these
 CHORD_DEG = "chord_deg"
@@ -265,6 +268,11 @@ def paper_favourable(tag: str) -> str:
 
 def dv_penalty_by_model(model: str, tag: str) -> str:
     return f"{DV_PENALTY_BY_MODEL}/{model}/{tag}"
+
+
+def year_chart(name: str) -> str:
+    """A static 2-D chart of the year (:func:`ops_replay.sinks.rerun.review.log_chart`)."""
+    return f"{YEAR_CHARTS}/{name}"
 
 
 # --- PSLV-C25 launch window --------------------------------------------------------------------
