@@ -108,6 +108,13 @@ def per_step_consistency(values: np.ndarray, dof: int, n_runs: int) -> Consisten
     )
 
 
+def _rms_over_runs(values: np.ndarray) -> np.ndarray:
+    """√ of the per-step mean of ``values``² over the runs (axis 0), NaN-skipping."""
+    count = np.isfinite(values).sum(axis=0)
+    total = np.nansum(values**2, axis=0)
+    return np.where(count > 0, np.sqrt(total / np.maximum(count, 1)), np.nan)
+
+
 def run_montecarlo(sc: Scenario, n_runs: int, progress=None) -> MonteCarloProducts:
     """Pooled figures per station × filter (the same keys as a run's ``filters``) in the
     summary, and the per-step consistency series (for the recording)."""
@@ -161,7 +168,11 @@ def run_montecarlo(sc: Scenario, n_runs: int, progress=None) -> MonteCarloProduc
                 for k, c in cons.items()
             }
             pooled.setdefault(rp.station, {})[name] = stats
-            consistency.append(FilterConsistency(rp.station, name, rp.t_s, cons))
+            spread = {
+                "pos_rms_m": _rms_over_runs(np.where(upd, err["pos_err"], np.nan)),
+                "pos_sigma_m": _rms_over_runs(np.where(upd, err["pos_sigma"], np.nan)),
+            }
+            consistency.append(FilterConsistency(rp.station, name, rp.t_s, cons, spread))
             tick(f"{rp.station} {name}")
     summary = {
         "scenario": sc.name,

@@ -9,7 +9,7 @@ step against the two-sided 95 % bounds of an N-run average [BLK §5.4.2].
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -41,6 +41,10 @@ class FilterConsistency:
     filter: str
     t_s: np.ndarray  # (M,) flight time since lift-off
     stats: dict[str, ConsistencySeries]  # "nis", "nees_pos" and, with a full-state NEES, "nees"
+    spread: dict[str, np.ndarray] = field(default_factory=dict)
+    """Per step over the runs: ``"pos_rms_m"`` the RMS of |position error|, and
+    ``"pos_sigma_m"`` √(mean tr P_pos), the filter's own figure for it (a consistent filter
+    has E|e|² = tr P [BLK §5.4]); NaN where no run has an accepted update."""
 
 
 @dataclass(frozen=True)

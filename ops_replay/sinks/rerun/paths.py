@@ -36,7 +36,8 @@ Radar tracking in the coast recording (``{S}`` a radar station, ``{F}`` a filter
 
 ESSCAN (``kalpana1_window``): ``/cases/{label}/…``, ``/world/earth``, ``/world/{label}/…``,
 ``/year/…``, ``/notes``. PSLV launch window (``pslv_window``): ``/map/…``, ``/heatmap/{event}``,
-``/days/…``, ``/world/…``, ``/notes``. Monte Carlo: ``/montecarlo/{S}/{F}/{nis|nees_pos|nees}``.
+``/days/…``, ``/world/…``, ``/notes``. Monte Carlo:
+``/montecarlo/{S}/{F}/{nis|nees_pos|nees|pos_rms_m}``.
 Each study's module docstring says what each entity holds.
 """
 
@@ -346,6 +347,11 @@ def burn(date: str) -> str:
 # --- Monte Carlo -------------------------------------------------------------------------------
 
 
-def montecarlo(station: str, filter_name: str, stat: str) -> str:
-    """Per-step mean of ``stat`` (NIS, NEES_POS, NEES) over the runs, with its bounds."""
-    return f"/montecarlo/{station}/{filter_name}/{stat}"
+MONTECARLO = "/montecarlo"
+POS_RMS_M = "pos_rms_m"
+
+
+def montecarlo(station: str, filter_name: str, stat: str | None = None) -> str:
+    """Per-step mean of ``stat`` (NIS, NEES_POS, NEES) over the runs, with its bounds; or
+    (POS_RMS_M) the RMS position error over the runs with the filter's √(mean tr P_pos)."""
+    return _join(f"{MONTECARLO}/{station}/{filter_name}", stat)
