@@ -332,6 +332,16 @@ def heatmap_values(event: str) -> str:
     return f"{heatmap(event)}/worst_el_deg"
 
 
+def heatmap_axes(event: str) -> str:
+    """Axes and tick labels beside the heat map (:func:`~.review.image_axes`)."""
+    return f"{heatmap(event)}/axes"
+
+
+def heatmap_key(event: str) -> str:
+    """The heat map's colour key (:func:`~.review.colour_bar`)."""
+    return f"{heatmap(event)}/key"
+
+
 def day_series(leaf: str) -> str:
     return f"{DAYS}/{leaf}"
 

@@ -20,13 +20,15 @@ Entity paths (:mod:`.paths`)::
     /heatmap/{event}                   static Image: worst-day elevation over the ship's box
                                        (rows: latitude, north at the top; columns: longitude)
     /heatmap/{event}/worst_el_deg      static DepthImage of the values (deg, NaN = none)
+    /heatmap/{event}/axes/…            static 2-D axes: longitude, latitude ticks (deg)
+    /heatmap/{event}/key/…             static colour key: elevation (deg), what dimmed means
     /days/{quantity}                   Scalars on launch_day (times, elements, perigee, AOP)
     /days/ships/{ship}/{event}/{q}     Scalars on launch_day: el_deg, margin_before_s, …
     /world/earth                       static Ellipsoids3D (km, ECEF)
     /world/burns/{date}                static LineStrips3D, each day's powered arc (ECEF km)
     /world/vehicle                     Points3D on flight_time (reference day, ECEF km)
     /world/thrust                      Arrows3D on flight_time: the thrust direction (burn)
-    /notes                             static TextLog: assumptions and the shortfall, if any
+    /notes                             static TextDocument: assumptions and the shortfall, if any
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ import rerun.blueprint as rrb
 from ...core.ground_track import split_at_antimeridian
 from ...core.ship_placement import coverage_circle
 from ...products.pslv_window import EVENTS, ShipPlacement, WindowProducts
-from . import paths, style
+from . import paths, review, style
 from .stream import (
     FLIGHT_TIME,
     duration_column,
@@ -170,6 +172,7 @@ def _log_heatmaps(rec: rr.RecordingStream, p: WindowProducts) -> None:
         if ship is None:
             continue
         rec.log(paths.heatmap(ev), rr.Image(heatmap_rgb(ship, ev), color_model="RGB"), static=True)
+        _log_heatmap_axes(rec, ship, ev)
         rec.log(
             paths.heatmap_values(ev),
             rr.DepthImage(
@@ -181,10 +184,51 @@ def _log_heatmaps(rec: rr.RecordingStream, p: WindowProducts) -> None:
         )
 
 
-def _log_days(rec: rr.RecordingStream, p: WindowProducts) -> None:
+def _log_heatmap_axes(rec: rr.RecordingStream, s: ShipPlacement, event: str) -> None:
+    """Longitude and latitude ticks beside the heat map, its colour key (worst-day elevation,
+    0° to the maximum as :func:`heatmap_rgb` scales it) and what dimmed and white mean."""
+    lats = s.lat_deg.reshape(s.n_lat, s.n_lon)[:, 0]
+    lons = s.lon_deg.reshape(s.n_lat, s.n_lon)[0, :]
+
+    def ticks(values: np.ndarray) -> np.ndarray:
+        t = review.nice_ticks(float(values.min()), float(values.max()), 5)
+        return t[(t >= values.min()) & (t <= values.max())]
+
+    lon_t, lat_t = ticks(lons), ticks(lats)
+    cols = np.interp(lon_t, lons, np.arange(s.n_lon, dtype=float)) + 0.5
+    rows = s.n_lat - 1 - np.interp(lat_t, lats, np.arange(s.n_lat, dtype=float)) + 0.5
+    review.image_axes(
+        rec,
+        paths.heatmap_axes(event),
+        width_px=s.n_lon,
+        height_px=s.n_lat,
+        x_ticks=(cols, [f"{v:g}°" for v in lon_t]),
+        y_ticks=(rows, [f"{v:g}°" for v in lat_t]),
+        x_title="longitude (deg E)",
+        y_title="latitude (deg N)",
+    )
+    top = max(float(np.nanmax(_grid_values(s, event))), 1e-6)
+    review.colour_bar(
+        rec,
+        paths.heatmap_key(event),
+        style.colormap(np.linspace(0.0, 1.0, 256)),
+        lo=0.0,
+        hi=top,
+        unit=f"worst-day {event} elevation (deg)",
+        x_px=s.n_lon * 1.04,
+        height_px=float(s.n_lat),
+        extra=[
+            f"dimmed: at or below the {s.min_elevation_rad * _DEG:g}° mask",
+            f"white: the chosen position of {s.ship}",
+        ],
+    )
+
+
+def _day_rows(p: WindowProducts) -> list[tuple[str, list[float], str, Rgb]]:
+    """The per-day series: (leaf under /days, values per day, legend, colour)."""
     ds = p.days
     grey, red, blue = style.BOUND_GREY, _EVENT_COLORS["ignition"], _EVENT_COLORS["separation"]
-    rows = [
+    return [
         (
             paths.REQUIRED_AOP_DEG,
             [d.required_aop_rad * _DEG for d in ds],
@@ -215,6 +259,24 @@ def _log_days(rec: rr.RecordingStream, p: WindowProducts) -> None:
             red,
         ),
     ]
+
+
+def _ship_rows(p: WindowProducts, s: ShipPlacement, ev: str) -> list[tuple[str, list, str]]:
+    """A ship's per-day series of an event: (leaf, values per day, what)."""
+    rows_c = sorted(
+        (c for c in p.coverage if c.ship == s.ship and c.event == ev), key=lambda c: c.day_index
+    )
+    return [
+        (paths.EL_DEG, [c.el_rad * _DEG for c in rows_c], "el (deg)"),
+        (paths.RANGE_KM, [c.range_m / 1e3 for c in rows_c], "range (km)"),
+        (paths.MARGIN_BEFORE_S, [c.margin_before_s for c in rows_c], "margin before (s)"),
+        (paths.MARGIN_AFTER_S, [c.margin_after_s for c in rows_c], "margin after (s)"),
+    ]
+
+
+def _log_days(rec: rr.RecordingStream, p: WindowProducts) -> None:
+    ds = p.days
+    rows = _day_rows(p)
     for leaf, values, label, color in rows:
         _series(rec, paths.day_series(leaf), values, label, color)
     # Ignition / separation points on the day timeline too (a moving marker on the map).
@@ -227,23 +289,9 @@ def _log_days(rec: rr.RecordingStream, p: WindowProducts) -> None:
     for i, s in enumerate(p.ships):
         color = _ship_color(i)
         for ev in s.events:
-            rows_c = sorted(
-                (c for c in p.coverage if c.ship == s.ship and c.event == ev),
-                key=lambda c: c.day_index,
-            )
-            for leaf, values, what in (
-                (paths.EL_DEG, [c.el_rad * _DEG for c in rows_c], "el (deg)"),
-                (paths.RANGE_KM, [c.range_m / 1e3 for c in rows_c], "range (km)"),
-                (
-                    paths.MARGIN_BEFORE_S,
-                    [c.margin_before_s for c in rows_c],
-                    "margin before (s)",
-                ),
-                (paths.MARGIN_AFTER_S, [c.margin_after_s for c in rows_c], "margin after (s)"),
-            ):
-                _series(
-                    rec, paths.ship_day(s.ship, ev, leaf), values, f"{s.ship} {ev} {what}", color
-                )
+            for leaf, values, what in _ship_rows(p, s, ev):
+                c = style.lighter(color) if leaf == paths.MARGIN_AFTER_S else color
+                _series(rec, paths.ship_day(s.ship, ev, leaf), values, f"{s.ship} {ev} {what}", c)
 
 
 def _log_world(rec: rr.RecordingStream, p: WindowProducts) -> None:
@@ -287,7 +335,9 @@ def _log_notes(rec: rr.RecordingStream, p: WindowProducts) -> None:
     pe = s.get("perigee")
     if pe:
         lines.append(f"perigee {pe['min_km']}–{pe['max_km']} km: {pe['note']}")
-    rec.log(paths.NOTES, rr.TextLog("\n".join(lines), level="INFO"), static=True)
+    # a document, not a log: a text log view lists no static rows (Rerun 0.41)
+    text = "\n".join(f"- {line}" for line in lines) or "- (no notes)"
+    rec.log(paths.NOTES, rr.TextDocument(text, media_type="text/markdown"), static=True)
 
 
 def send_all(rec: rr.RecordingStream, p: WindowProducts) -> None:
@@ -310,58 +360,99 @@ def map_view() -> rrb.View:
 def heatmap_views(p: WindowProducts) -> rrb.Container:
     """One coverage heat map per event (worst-day elevation over the ship's box)."""
     views = [
-        rrb.Spatial2DView(origin=paths.heatmap(ev), name=f"{ev}: worst-day elevation")
+        rrb.Spatial2DView(
+            origin=paths.heatmap(ev),
+            contents=[
+                paths.include(paths.heatmap(ev)),
+                paths.include(paths.heatmap_axes(ev) + "/**"),
+                paths.include(paths.heatmap_key(ev) + "/**"),
+            ],
+            name=f"{ev}: worst-day elevation over the ship's box (deg)",
+        )
         for ev in EVENTS
         if any(ev in s.events for s in p.ships)
     ]
     return rrb.Horizontal(*views, name="Coverage heat maps")
 
 
+def _day_view(p: WindowProducts, origin: str, name: str, ys: list, contents=None) -> rrb.View:
+    """A per-day view over every launch day, its legend where the data are not (hidden for
+    one series, or when the lines cross every corner: the title names them)."""
+    n = len(p.days)
+    x = _days_index(n).astype(float)
+    ys = [np.asarray(y, float) for y in ys]
+    corner = review.quiet_corner([x[: y.size] for y in ys], ys, (1.0, float(n)))
+    corner = corner if len(ys) > 1 else None
+    kw = {} if contents is None else {"contents": contents}
+    return rrb.TimeSeriesView(
+        origin=origin,
+        name=name,
+        axis_x=review.sequence_axis(1, n),
+        plot_legend=review.legend(corner),
+        **kw,
+    )
+
+
 def day_views(p: WindowProducts) -> rrb.Container:
-    """The per-day table as time series on the launch_day timeline."""
+    """The per-day table as time series on the launch_day timeline, every day shown."""
+    rows = {leaf: values for leaf, values, _, _ in _day_rows(p)}
 
     def day(*leaves: str) -> list[str]:
         return [paths.relative(paths.DAYS, paths.day_series(leaf)) for leaf in leaves]
 
+    def vals(*leaves: str) -> list:
+        return [rows[leaf] for leaf in leaves]
+
+    aop = (paths.REQUIRED_AOP_DEG, paths.CUTOFF_ARGP_DEG)
+    times = (paths.T_IGNITION_S, paths.T_CUTOFF_S, paths.T_SEPARATION_S)
     views = [
-        rrb.TimeSeriesView(
-            origin=paths.DAYS,
-            contents=day(paths.REQUIRED_AOP_DEG, paths.CUTOFF_ARGP_DEG),
-            name="AOP (deg)",
+        _day_view(p, paths.DAYS, "AOP: required (grey), cut-off (red), deg", vals(*aop), day(*aop)),
+        _day_view(
+            p,
+            paths.DAYS,
+            "Event times from lift-off: PS4 ignition (red), cut-off (grey), separation (blue), s",
+            vals(*times),
+            day(*times),
         ),
-        rrb.TimeSeriesView(
-            origin=paths.DAYS,
-            contents=day(paths.T_IGNITION_S, paths.T_CUTOFF_S, paths.T_SEPARATION_S),
-            name="Event times (s)",
-        ),
-        rrb.TimeSeriesView(
-            origin=paths.day_series(paths.CUTOFF_PERIGEE_HEIGHT_KM), name="Perigee height (km)"
+        _day_view(
+            p,
+            paths.day_series(paths.CUTOFF_PERIGEE_HEIGHT_KM),
+            "Cut-off perigee height (km)",
+            vals(paths.CUTOFF_PERIGEE_HEIGHT_KM),
         ),
     ]
     for s in p.ships:
         for ev in s.events:
             base = paths.ship_day(s.ship, ev)
+            ship_rows = {leaf: values for leaf, values, _ in _ship_rows(p, s, ev)}
             views.append(
-                rrb.TimeSeriesView(
-                    origin=paths.ship_day(s.ship, ev, paths.EL_DEG), name=f"{s.ship} {ev} el"
+                _day_view(
+                    p,
+                    paths.ship_day(s.ship, ev, paths.EL_DEG),
+                    f"{s.ship} elevation at {ev} (deg)",
+                    [ship_rows[paths.EL_DEG]],
                 )
             )
+            margins = (paths.MARGIN_BEFORE_S, paths.MARGIN_AFTER_S)
             views.append(
-                rrb.TimeSeriesView(
-                    origin=base,
-                    contents=[
-                        paths.relative(base, paths.ship_day(s.ship, ev, leaf))
-                        for leaf in (paths.MARGIN_BEFORE_S, paths.MARGIN_AFTER_S)
-                    ],
-                    name=f"{s.ship} {ev} margins (s)",
+                _day_view(
+                    p,
+                    base,
+                    f"{s.ship} {ev}: margin before (dark), after (light), s",
+                    [ship_rows[leaf] for leaf in margins],
+                    [paths.relative(base, paths.ship_day(s.ship, ev, leaf)) for leaf in margins],
                 )
             )
     return rrb.Grid(*views, grid_columns=3, name="Per launch day")
 
 
 def world_view() -> rrb.View:
-    """The burns in 3-D (ECEF), the reference day's vehicle and thrust direction."""
-    return rrb.Spatial3DView(origin=paths.WORLD, name="PS4 burn (3-D, ECEF)")
+    """The burns in 3-D (ECEF, static: shown on every timeline), the reference day's vehicle
+    and thrust direction (on flight_time)."""
+    return rrb.Spatial3DView(
+        origin=paths.WORLD,
+        name="PS4 burns, every day (ECEF km); the reference day's vehicle moves on flight_time",
+    )
 
 
 def blueprint(p: WindowProducts) -> rrb.Blueprint:
@@ -371,10 +462,10 @@ def blueprint(p: WindowProducts) -> rrb.Blueprint:
             heatmap_views(p),
             day_views(p),
             world_view(),
-            rrb.TextLogView(origin=paths.NOTES, name="Notes"),
+            rrb.TextDocumentView(origin=paths.NOTES, name="Notes"),
             active_tab=0,
         ),
-        rrb.TimePanel(timeline=LAUNCH_DAY),
+        rrb.TimePanel(timeline=LAUNCH_DAY, play_state="paused"),
         collapse_panels=False,
     )
 

@@ -353,7 +353,7 @@ def image_axes(
     rec.log(
         f"{root}/titles",
         rr.Points2D(
-            [[w / 2, h + 4.5 * d], [-3.5 * d, -2.0 * d]],
+            [[w / 2, h + 4.5 * d], [-3.5 * d, -4.0 * d]],
             labels=[x_title, y_title],
             radii=[0.0],
             colors=[_TEXT_COLOR],
@@ -402,7 +402,7 @@ def colour_bar(
         ),
         static=True,
     )
-    pos = [[x_px + width / 2, -height_px / 12.0]] + [
+    pos = [[x_px + width / 2, -height_px / 7.0]] + [
         [x_px / 2, height_px * (1.45 + 0.12 * k)] for k in range(len(extra))
     ]
     rec.log(
