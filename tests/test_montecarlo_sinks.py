@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import uuid
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -21,8 +22,14 @@ from ops_replay.products.montecarlo import (
 )
 from ops_replay.products.summary import MonteCarloSummary, parse_summary
 from ops_replay.sinks.json_file import write_montecarlo
-from ops_replay.sinks.rerun import montecarlo, stream
-from ops_replay.sinks.rerun.read import entity_paths, read_entity, recording_info
+from ops_replay.sinks.rerun import montecarlo, paths, stream, style
+from ops_replay.sinks.rerun.read import (
+    blueprint_timeline,
+    blueprint_views,
+    entity_paths,
+    read_entity,
+    recording_info,
+)
 
 from .products.samples import montecarlo_summary
 
@@ -111,9 +118,67 @@ def test_recording_id_is_the_runs_not_the_scenarios(rrd, products):
     # a blueprint of its own: not the run's application id (the viewer keeps one per id)
     assert info["application_id"] == f"ops-replay-{products.info.scenario_name}-montecarlo"
     assert info["application_id"] != stream.application_id(products.info)
-    assert info["blueprints"] == []
+    # its own blueprint, under its own application id
+    assert [b["application_id"] for b in info["blueprints"]] == [info["application_id"]]
     want = uuid.uuid5(stream.RECORDING_NAMESPACE, f"{'ab' * 32}:7:montecarlo:{RUNS}")
     assert info["recording_id"] == str(want) != stream.recording_id(products.info)
+
+
+def test_blueprint_a_view_per_statistic_each_filter_named_once_per_station(rrd, products):
+    views = blueprint_views(rrd)
+    logged = entity_paths(rrd)
+    assert views and all(v["class"] == "TimeSeries" for v in views)
+    assert {v["origin"] for v in views} <= logged  # no view of data the recording lacks
+    want = {
+        paths.montecarlo(fc.station, fc.filter, stat)
+        for fc in products.consistency
+        for stat in fc.stats
+    }
+    assert {v["origin"] for v in views} == want
+    names = [v["name"] for v in views]
+    assert len(set(names)) == len(names)  # no duplicated titles
+    for fc in products.consistency:
+        label = style.filter_label(fc.filter)
+        mine = [
+            v["name"]
+            for v in views
+            if v["origin"].startswith(f"/montecarlo/{fc.station}/{fc.filter}/")
+        ]
+        assert all(n.startswith(f"{label}: ") for n in mine)
+    assert blueprint_timeline(rrd) == stream.FLIGHT_TIME
+
+
+def view_range_s(view) -> tuple[float, float]:
+    """The x range a time-series view shows, in seconds (absolute boundaries)."""
+    (rng,) = view.properties["TimeAxis"].view_range.as_arrow_array().to_pylist()
+    return rng["start"] / 1e9, rng["end"] / 1e9
+
+
+def test_blueprint_views_cover_the_pass(products):
+    for fc in products.consistency:
+        views = montecarlo.filter_views(fc, products.runs)
+        assert len(views) == len(fc.stats)  # no spread in these products: no RMS view
+        for view in views:
+            start_s, end_s = view_range_s(view)
+            assert start_s <= fc.t_s[0] + 1e-9 and end_s >= fc.t_s[-1] - 1e-9
+
+
+def test_rms_spread_per_step(tmp_path, products):
+    rng = np.random.default_rng(3)
+    fc = products.consistency[0]
+    spread = {
+        "pos_rms_m": rng.uniform(10, 20, fc.t_s.size),
+        "pos_sigma_m": np.full(fc.t_s.size, 15.0),
+    }
+    with_spread = replace(products, consistency=(replace(fc, spread=spread),))
+    path = montecarlo.write_recording(with_spread, tmp_path / "s.rrd")
+    df = read_entity(path, paths.montecarlo(fc.station, fc.filter, paths.POS_RMS_M))
+    values = np.asarray(df["Scalars:scalars"].to_list(), dtype=np.float64)
+    np.testing.assert_array_equal(
+        values, np.stack([spread["pos_rms_m"], spread["pos_sigma_m"]], -1)
+    )
+    origins = {v["origin"] for v in blueprint_views(path)}
+    assert paths.montecarlo(fc.station, fc.filter, paths.POS_RMS_M) in origins
 
 
 def test_json_is_the_summary_written_whole(products, tmp_path):

@@ -149,8 +149,11 @@ def blueprint_views(path: str | Path) -> list[dict[str, str]]:
     "contents": "+ $origin/**"}``. Empty when the file holds no blueprint."""
     views: dict[str, dict[str, str]] = {}
     for chunk in _blueprint_chunks(path, "/view/**"):
+        is_contents = chunk.entity_path.endswith("/ViewContents")
+        if chunk.entity_path.count("/") > 2 and not is_contents:
+            continue  # a view property (TimeAxis, PlotLegend, …): union types polars cannot load
         df = _frame(chunk)
-        if chunk.entity_path.endswith("/ViewContents"):
+        if is_contents:
             query = df["ViewContents:query"][-1].to_list() if df.height else []
             parent = views.setdefault(chunk.entity_path.rsplit("/", 1)[0], {})
             parent["contents"] = "\n".join(query or [])

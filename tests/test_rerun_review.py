@@ -1,0 +1,33 @@
+"""The review helpers of the study blueprints (:mod:`ops_replay.sinks.rerun.review`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ops_replay.sinks.rerun import review
+
+
+def test_quiet_corner_avoids_the_data():
+    x = np.linspace(0.0, 1.0, 200)
+    assert review.quiet_corner([x], [x], (0.0, 1.0)) == "LeftTop"  # rising line
+    assert review.quiet_corner([x], [1 - x], (0.0, 1.0)) == "RightTop"
+    # a steep drop at the left edge crosses the top-left corner though few samples lie there
+    y = np.concatenate([[1.0], np.full(199, 0.5)])
+    assert review.quiet_corner([x], [y], (0.0, 1.0)) != "LeftTop"
+    # lines along the top and the bottom: no corner is free, the legend is hidden
+    assert review.quiet_corner([x, x], [np.ones(200), np.zeros(200)], (0.0, 1.0)) is None
+
+
+def test_nice_ticks_cover_the_range_in_round_steps():
+    t = review.nice_ticks(0.37, 9.2)
+    assert t[0] <= 0.37 and t[-1] >= 9.2
+    steps = np.diff(t)
+    np.testing.assert_allclose(steps, steps[0])
+    assert steps[0] in (1.0, 2.0, 5.0)
+
+
+def test_month_ticks_on_the_first_of_each_month():
+    days = np.arange("2002-01-01", "2003-01-01", dtype="datetime64[D]").astype("datetime64[ns]")
+    pos, labels = review.month_ticks(days.astype(np.int64))
+    assert labels[0] == "Jan" and labels[-1] == "Dec" and len(labels) == 12
+    assert pos[1] == 31.0  # Feb 1 is the 32nd date
