@@ -707,8 +707,8 @@ def year_views(p: EsscanProducts) -> list[rrb.Container | rrb.View]:
             origin=paths.YEAR,
             contents=[
                 paths.include(paths.YEAR_PICTURE),
-                paths.include(paths.YEAR_PICTURE_AXES + "/**"),
-                paths.include(paths.YEAR_PICTURE_KEY + "/**"),
+                paths.include_subtree(paths.YEAR_PICTURE_AXES),
+                paths.include_subtree(paths.YEAR_PICTURE_KEY),
             ],
             name=f"Year: ES start over date × injection time (min after injection), {year}",
         )

@@ -70,6 +70,11 @@ def include(path: str) -> str:
     return f"+ {path}"
 
 
+def include_subtree(path: str) -> str:
+    """Blueprint contents ``"+ {path}/**"``: the entity and everything under it."""
+    return f"+ {path}/**"
+
+
 def _join(base: str, leaf: str | None) -> str:
     return base if leaf is None else f"{base}/{leaf}"
 

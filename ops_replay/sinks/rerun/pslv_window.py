@@ -364,8 +364,8 @@ def heatmap_views(p: WindowProducts) -> rrb.Container:
             origin=paths.heatmap(ev),
             contents=[
                 paths.include(paths.heatmap(ev)),
-                paths.include(paths.heatmap_axes(ev) + "/**"),
-                paths.include(paths.heatmap_key(ev) + "/**"),
+                paths.include_subtree(paths.heatmap_axes(ev)),
+                paths.include_subtree(paths.heatmap_key(ev)),
             ],
             name=f"{ev}: worst-day elevation over the ship's box (deg)",
         )
