@@ -41,7 +41,8 @@ Radar tracking in the coast recording (``{S}`` a radar station, ``{F}`` a filter
 ESSCAN (``kalpana1_window``): ``/cases/{label}/…``, ``/world/earth``, ``/world/{label}/…``,
 ``/year/…``, ``/notes``. PSLV launch window (``pslv_window``): ``/map/…``, ``/heatmap/{event}``,
 ``/days/…``, ``/world/…``, ``/notes`` (its map also ``/map/coastlines`` and
-``/map/ships/{ship}/box``, the ocean box). Monte Carlo: ``/montecarlo/{S}/{F}/{nis|nees_pos|nees}``.
+``/map/ships/{ship}/box``, the ocean box). Monte Carlo:
+``/montecarlo/{S}/{F}/{nis|nees_pos|nees|pos_rms_m}``.
 Each study's module docstring says what each entity holds.
 """
 
@@ -74,6 +75,11 @@ def relative(origin: str, path: str) -> str:
 def include(path: str) -> str:
     """Blueprint contents ``"+ {path}"`` (absolute)."""
     return f"+ {path}"
+
+
+def include_subtree(path: str) -> str:
+    """Blueprint contents ``"+ {path}/**"``: the entity and everything under it."""
+    return f"+ {path}/**"
 
 
 def _join(base: str, leaf: str | None) -> str:
@@ -238,6 +244,9 @@ NODE_ROTATION = "/year/node_rotation_deg"
 CROSSING_FROM_APOGEE = "/year/crossing_from_apogee_deg"
 YEAR_PICTURE = "/year/picture"
 ES_START_GRID = "/year/es_start_min_grid"
+YEAR_CHARTS = "/year/charts"
+YEAR_PICTURE_AXES = "/year/picture_axes"
+YEAR_PICTURE_KEY = "/year/picture_key"
 
 # /cases/{label}/{leaf}: ALT_KM and these
 CHORD_DEG = "chord_deg"
@@ -286,6 +295,11 @@ def paper_favourable(tag: str) -> str:
 
 def dv_penalty_by_model(model: str, tag: str) -> str:
     return f"{DV_PENALTY_BY_MODEL}/{model}/{tag}"
+
+
+def year_chart(name: str) -> str:
+    """A static 2-D chart of the year (:func:`ops_replay.sinks.rerun.review.log_chart`)."""
+    return f"{YEAR_CHARTS}/{name}"
 
 
 # --- PSLV-C25 launch window --------------------------------------------------------------------
@@ -349,6 +363,16 @@ def heatmap_values(event: str) -> str:
     return f"{heatmap(event)}/worst_el_deg"
 
 
+def heatmap_axes(event: str) -> str:
+    """Axes and tick labels beside the heat map (:func:`~.review.image_axes`)."""
+    return f"{heatmap(event)}/axes"
+
+
+def heatmap_key(event: str) -> str:
+    """The heat map's colour key (:func:`~.review.colour_bar`)."""
+    return f"{heatmap(event)}/key"
+
+
 def day_series(leaf: str) -> str:
     return f"{DAYS}/{leaf}"
 
@@ -364,6 +388,11 @@ def burn(date: str) -> str:
 # --- Monte Carlo -------------------------------------------------------------------------------
 
 
-def montecarlo(station: str, filter_name: str, stat: str) -> str:
-    """Per-step mean of ``stat`` (NIS, NEES_POS, NEES) over the runs, with its bounds."""
-    return f"/montecarlo/{station}/{filter_name}/{stat}"
+MONTECARLO = "/montecarlo"
+POS_RMS_M = "pos_rms_m"
+
+
+def montecarlo(station: str, filter_name: str, stat: str | None = None) -> str:
+    """Per-step mean of ``stat`` (NIS, NEES_POS, NEES) over the runs, with its bounds; or
+    (POS_RMS_M) the RMS position error over the runs with the filter's √(mean tr P_pos)."""
+    return _join(f"{MONTECARLO}/{station}/{filter_name}", stat)

@@ -183,12 +183,12 @@ def blueprint_views(path: str | Path) -> list[dict[str, Any]]:
     Empty when the file holds no blueprint."""
     views: dict[str, dict[str, Any]] = {}
     for chunk in _blueprint_chunks(path, "/view/**"):
-        depth = chunk.entity_path.count("/")
-        if depth > 2 and not chunk.entity_path.endswith("/ViewContents"):
+        is_contents = chunk.entity_path.endswith("/ViewContents")
+        if chunk.entity_path.count("/") > 2 and not is_contents:
             _view_property(views.setdefault(chunk.entity_path.rsplit("/", 1)[0], {}), chunk)
             continue
         df = _frame(chunk)
-        if chunk.entity_path.endswith("/ViewContents"):
+        if is_contents:
             query = df["ViewContents:query"][-1].to_list() if df.height else []
             parent = views.setdefault(chunk.entity_path.rsplit("/", 1)[0], {})
             parent["contents"] = "\n".join(query or [])
