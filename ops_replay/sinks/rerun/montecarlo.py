@@ -41,7 +41,7 @@ _SPREAD_KEYS = ("pos_rms_m", "pos_sigma_m")
 
 
 def _colors(filter_name: str) -> list[style.Rgb]:
-    c = style.FILTER_COLORS.get(filter_name, style.SERIES_COLOR)
+    c = style.FILTER_COLORS.get(filter_name, style.FALLBACK_COLORS[0])
     return [c, style.lighter(c), style.lighter(c)]
 
 

@@ -400,9 +400,16 @@ class _Session:
         self.port = _free_port()
         self.spawned = viewer.spawn_viewer(self.port, headless=True)
         self.url = f"rerun+http://{viewer.LOOPBACK}:{self.port}/proxy"
-        self.client = ViewerClient.connect(self.url)
-        self.clients = [ViewerClient.connect(self.url) for _ in range(workers)]
         self.pool = ThreadPoolExecutor(max_workers=workers)
+        try:
+            self.client = ViewerClient.connect(self.url)
+            self.clients = [ViewerClient.connect(self.url) for _ in range(workers)]
+        except Exception:
+            failure = self.spawned.failure(settle_s=2.0)
+            self.close()
+            if failure is None:
+                raise
+            raise ViewerError(_adapter_hint(failure)) from None
 
     def alive(self) -> None:
         failure = self.spawned.failure()
