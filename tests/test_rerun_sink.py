@@ -339,7 +339,9 @@ def test_blueprint_embedded(rrd, products):
     } <= views
     assert rrd_read.blueprint_timeline(rrd) == "flight_time"
     (elevation,) = [
-        v for v in rrd_read.blueprint_views(rrd) if v["origin"] == "/series/look_angles"
+        v
+        for v in rrd_read.blueprint_views(rrd)
+        if v["origin"] == "/series/look_angles" and v["name"].startswith("Elevation")
     ]
     assert elevation["contents"].splitlines() == [
         f"+ $origin/{st.id}/el_deg" for st in products.stations
@@ -449,9 +451,12 @@ def test_overview_spans_the_whole_coast(rrd, products):
         np.testing.assert_allclose(views[origin]["view_range"], span, atol=1e-6)
 
 
-def test_station_tabs_span_the_pass_and_only_seeing_stations(products, strict_rerun, tmp_path):
-    """A station tab per station that sees the vehicle, over its first AOS to last LOS; a
-    station that never does gets none (its azimuth and range are not logged)."""
+def test_stations_page_shows_only_seeing_stations_over_the_coast(
+    products, strict_rerun, tmp_path
+):
+    """One Stations page: every station's elevation, and the azimuth, range and range rate of
+    each station that sees the vehicle (a station that never does has no azimuth or range
+    logged), all over the whole coast."""
     blind = products.stations[0].id
     p = replace(
         products,
@@ -463,17 +468,17 @@ def test_station_tabs_span_the_pass_and_only_seeing_stations(products, strict_re
     )
     path = coast.write_recording(p, tmp_path / "blind.rrd")
     views = _check_views_hold_logged_data(path)
-    assert not any(v["origin"].startswith(f"/series/look_angles/{blind}") for v in views)
     static = read_entity(path, f"/world/stations/{blind}", static=True)
     assert static["Points3D:show_labels"][0].to_list() == [False]
-    for st in {w.station for w in p.windows}:
-        ws = [w for w in p.windows if w.station == st]
-        mine = [v for v in views if v["origin"].startswith(f"/series/look_angles/{st}/")]
-        assert len(mine) == 4
-        for v in mine:
-            np.testing.assert_allclose(
-                v["view_range"], (min(w.aos_s for w in ws), max(w.los_s for w in ws)), atol=1e-6
-            )
+    page = [v for v in views if v["origin"] == "/series/look_angles"]
+    assert len(page) == 4, page
+    seeing = {w.station for w in p.windows}
+    span = coast.coast_span(p)
+    for v in page:
+        stations = {line.split("/")[1] for line in v["contents"].splitlines()}
+        expected = {la.station for la in p.look_angles} if "Elevation" in v["name"] else seeing
+        assert stations == expected, v
+        np.testing.assert_allclose(v["view_range"], span, atol=1e-6)
 
 
 def test_colours_one_per_filter_and_chain():

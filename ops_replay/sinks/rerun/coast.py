@@ -480,69 +480,77 @@ def extrapolation_tab(products: CoastProducts) -> rrb.Container | None:
     return rrb.Grid(*views, grid_columns=max(len(ms), 1), name="Extrapolation")
 
 
-def station_pass(products: CoastProducts, station: str) -> tuple[float, float]:
-    """A station's pass: its first AOS to its last LOS (s)."""
-    ws = [w for w in products.windows if w.station == station]
-    return min(w.aos_s for w in ws), max(w.los_s for w in ws)
-
-
-def elevation_view(products: CoastProducts) -> rrb.View:
-    """Elevation of the truth seen from every station (all samples; below 0 is below the
-    horizon), over the whole coast.
+def _every_station_view(
+    products: CoastProducts, leaf: str, title: str, value, *, visible_only: bool
+) -> rrb.View:
+    """One look-angle quantity of every station (``value(la)`` as logged at ``leaf``) over the
+    whole coast, a line per station in its colour; ``visible_only``: the stations that see the
+    vehicle, at their visible samples (azimuth and range exist there only).
 
     Contents are listed one path per station: entity filters support only a trailing ``/**``.
     """
     origin = paths.LOOK_ANGLES
+    passing = stations_with_pass(products)
+    shown = [
+        la
+        for la in products.look_angles
+        if not visible_only or (la.station in passing and np.asarray(la.visible, dtype=bool).any())
+    ]
+    series = []
+    for la in shown:
+        keep = np.asarray(la.visible, dtype=bool) if visible_only else slice(None)
+        series.append((la.t_s[keep], value(la)[keep]))
     return style.time_series_view(
         origin,
-        "Elevation, every station (deg)",
-        [(la.t_s, np.degrees(la.el_rad)) for la in products.look_angles],
+        title,
+        series,
         coast_span(products),
-        contents=[
-            paths.relative(origin, paths.look_angle(la.station, paths.EL_DEG))
-            for la in products.look_angles
-        ],
+        contents=[paths.relative(origin, paths.look_angle(la.station, leaf)) for la in shown],
     )
 
 
-def station_look_angle_views(products: CoastProducts, station_id: str, name: str) -> rrb.Container:
-    """One station over its pass: elevation, azimuth, range and range rate, one plot each
-    (units differ); azimuth and range exist at the visible samples only."""
-    la = next(a for a in products.look_angles if a.station == station_id)
-    span = station_pass(products, station_id)
-    vis = np.asarray(la.visible, dtype=bool)
-
-    def plot(leaf: str, title: str, t_s: np.ndarray, values: np.ndarray) -> rrb.View:
-        return style.time_series_view(
-            paths.look_angle(station_id, leaf), title, [(t_s, values)], span
-        )
-
-    return rrb.Grid(
-        plot(paths.EL_DEG, "Elevation (deg)", la.t_s, np.degrees(la.el_rad)),
-        plot(paths.AZ_DEG, "Azimuth (deg)", la.t_s[vis], np.degrees(la.az_rad[vis])),
-        plot(paths.RANGE_KM, "Range (km)", la.t_s[vis], la.range_m[vis] / 1000.0),
-        plot(paths.RANGE_RATE_M_S, "Range rate (m/s)", la.t_s, la.range_rate_m_s),
-        grid_columns=2,
-        name=f"{station_id} · {name}" if name != station_id else station_id,
+def elevation_view(products: CoastProducts) -> rrb.View:
+    """Elevation of the truth seen from every station (all samples; below 0 is below the
+    horizon), over the whole coast."""
+    return _every_station_view(
+        products,
+        paths.EL_DEG,
+        "Elevation, every station (deg)",
+        lambda la: np.degrees(la.el_rad),
+        visible_only=False,
     )
 
 
 def stations_tab(products: CoastProducts) -> rrb.Container | None:
-    """Every station's elevation, then a tab per station that sees the vehicle (a station that
-    never does has no azimuth or range logged, and its elevation is in the first tab)."""
+    """Every station's elevation, and the azimuth, range and range rate of those that see the
+    vehicle, over the whole coast on one page (a line per station in its colour; the
+    visibility lanes of the Overview say when each is in view)."""
     if not products.look_angles:
         return None
-    names = style.station_names(products.stations)
-    passing = stations_with_pass(products)
-    seen = [
-        la.station
-        for la in products.look_angles
-        if la.station in passing and np.asarray(la.visible, dtype=bool).any()
-    ]
-    return rrb.Tabs(
+    return rrb.Grid(
         elevation_view(products),
-        *(station_look_angle_views(products, s, names.get(s, s)) for s in seen),
-        active_tab=0,
+        _every_station_view(
+            products,
+            paths.AZ_DEG,
+            "Azimuth, stations in view (deg)",
+            lambda la: np.degrees(la.az_rad),
+            visible_only=True,
+        ),
+        _every_station_view(
+            products,
+            paths.RANGE_KM,
+            "Range, stations in view (km)",
+            lambda la: la.range_m / 1000.0,
+            visible_only=True,
+        ),
+        _every_station_view(
+            products,
+            paths.RANGE_RATE_M_S,
+            "Range rate, stations in view (m/s)",
+            lambda la: la.range_rate_m_s,
+            visible_only=True,
+        ),
+        grid_columns=2,
         name="Stations",
     )
 

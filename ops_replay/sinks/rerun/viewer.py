@@ -86,12 +86,16 @@ def viewer_executable() -> str:
     )
 
 
-def viewer_command(port: int, *, headless: bool = False) -> list[str]:
+def viewer_command(
+    port: int, *, headless: bool = False, window_size: str | None = None
+) -> list[str]:
     """A native viewer of the SDK's rerun version whose gRPC server listens on
     ``127.0.0.1:port`` only; ``headless``: no window (offscreen rendering, e.g. for tests)."""
     cmd = [viewer_executable(), "--bind", LOOPBACK, "--port", str(port), "--expect-data-soon"]
     if headless:
         cmd.append("--headless")
+    if window_size is not None:
+        cmd += ["--window-size", window_size]  # logical points, e.g. "1600x900"
     return cmd
 
 
@@ -180,6 +184,7 @@ def spawn_viewer(
     headless: bool = False,
     timeout_s: float = SPAWN_TIMEOUT_S,
     recording: Path | None = None,
+    window_size: str | None = None,
 ) -> SpawnedViewer:
     """Start a local viewer listening on 127.0.0.1:``port`` in a process group of its own
     (it outlives this process); return it once it listens. ``rr.spawn`` would do the same but
@@ -188,7 +193,7 @@ def spawn_viewer(
     file already written, is named in the no-display message."""
     if not headless and (err := _no_display_error(port, recording)) is not None:
         raise err
-    cmd = viewer_command(port, headless=headless)
+    cmd = viewer_command(port, headless=headless, window_size=window_size)
     env = {**os.environ, "RERUN_APP_ONLY": "true"}  # skips the analytics opt-in prompt
     log = tempfile.TemporaryFile(prefix="ops-replay-viewer-")
     proc = subprocess.Popen(

@@ -22,10 +22,13 @@ A view that is empty or reports a problem is a failure naming the recording, the
 view. The viewer's process group is killed at the end whatever happened (the ``rerun`` on
 PATH is a Python wrapper; the native executable is started directly, see :mod:`.viewer`).
 
-Cost with the software renderer: a page costs three paints — the window, then its views
-(requested concurrently, one client each, served by one paint; a view can be captured only
-once a frame has laid it out), then its views emptied — each after the viewer is seen to hold
-the page's blueprint (read back), so that no screenshot paints the previous page.
+Cost with the software renderer: a page costs four or five paints — one to lay the new tab
+out, then the window and its views together (requested concurrently, one client each, served
+by one paint) until two windows in a row agree (a new tab's plots fit their axes, animated
+by the clock: ``ANIMATION_S`` between paints), then its views emptied; each round after the
+viewer is seen to hold the page's blueprint (read back), so that no screenshot paints the
+previous page. Two viewers work at
+once (``OPS_REPLAY_CHECK_VIEWERS``), one recording each.
 """
 
 from __future__ import annotations
@@ -34,6 +37,7 @@ import contextlib
 import copy
 import io
 import json
+import os
 import re
 import signal
 import socket
@@ -74,9 +78,17 @@ EMPTY_QUERY = "- /**"
 """A view-contents query that includes nothing."""
 
 LOAD_TIMEOUT_S = 60.0
-SETTLE_S = 0.05
-"""After the viewer holds a new blueprint, before the screenshots."""
+SETTLE_S = 0.0
+"""After the viewer holds a new blueprint, before the screenshots (reading it back is enough)."""
 APPLY_TIMEOUT_S = 5.0
+SETTLE_PAINTS = 6
+WINDOW_SIZE = "1600x900"
+"""The viewer's window in the check: a laptop screen. What reads without collisions here
+reads on a larger one; and a paint costs ~0.6 CPU-s here against ~0.8 at 1920×1080."""
+ANIMATION_S = 0.3
+"""Between paints of a new tab: the viewer's animations (plot bounds fitting, egui's
+transitions of about 1/12 s) run by the wall clock, not by frames."""
+VIEWERS = int(os.environ.get("OPS_REPLAY_CHECK_VIEWERS", "2"))
 APPLY_ATTEMPTS = 3
 
 _CONTAINER = "/container/"
@@ -119,6 +131,7 @@ class PageResult:
     screenshot: str
     views: list[ViewResult]
     seconds: float
+    paints_to_settle: int = 0
 
     def failures(self, recording: str) -> list[str]:
         out = []
@@ -398,7 +411,7 @@ class _Session:
         from rerun.experimental import ViewerClient
 
         self.port = _free_port()
-        self.spawned = viewer.spawn_viewer(self.port, headless=True)
+        self.spawned = viewer.spawn_viewer(self.port, headless=True, window_size=WINDOW_SIZE)
         self.url = f"rerun+http://{viewer.LOOPBACK}:{self.port}/proxy"
         self.pool = ThreadPoolExecutor(max_workers=workers)
         try:
@@ -416,12 +429,13 @@ class _Session:
         if failure is not None:
             raise ViewerError(_adapter_hint(failure))
 
-    def screenshots(self, view_ids: Sequence[str | None]) -> list[bytes]:
+    def screenshots(self, view_ids: Sequence[str | None]) -> list[bytes | None]:
         """Screenshots of ``view_ids`` (``None``: the whole window), requested concurrently,
-        one client each, so that one paint serves them all."""
+        one client each, so that one paint serves them all; ``None`` for a view no frame has
+        laid out yet."""
         n = len(self.clients)
         futures = [
-            self.pool.submit(self.clients[i % n].take_screenshot, vid)
+            self.pool.submit(_screenshot_or_none, self.clients[i % n], vid)
             for i, vid in enumerate(view_ids)
         ]
         return [f.result() for f in futures]
@@ -429,6 +443,15 @@ class _Session:
     def close(self) -> None:
         self.pool.shutdown(wait=False, cancel_futures=True)
         self.spawned.stop()
+
+
+def _screenshot_or_none(client, view_id: str | None) -> bytes | None:
+    try:
+        return client.take_screenshot(view_id)
+    except ConnectionError as e:
+        if view_id is not None and "NotFound" in str(e):
+            return None  # not laid out by a frame yet (nested containers take a frame more)
+        raise
 
 
 def _adapter_hint(failure: str) -> str:
@@ -526,6 +549,27 @@ def _emptied(views: Sequence[str]) -> Callable[[dict], bool]:
     return landed
 
 
+def _settled_page(
+    session: _Session, page: Page, views: Sequence[str]
+) -> tuple[bytes, list[bytes | None], int]:
+    """The window and each view once two paints in a row agree on the window, and the paints
+    it took. The first paint of a new tab lays it out (a view can be captured only once a frame
+    has done so); the plots then fit their axes, animated by the clock (``ANIMATION_S``
+    between paints). Window and views are requested together, so one paint serves them."""
+    previous = session.client.take_screenshot()
+    for n in range(2, SETTLE_PAINTS + 2):
+        time.sleep(ANIMATION_S)  # egui animates by the clock: let it finish unpainted
+        window, *shots = session.screenshots([None, *views])
+        assert window is not None
+        if all(v is not None for v in shots) and changed_fraction(previous, window) == 0.0:
+            return window, shots, n
+        previous = window
+    raise ViewerError(
+        f"tab {page.label or '(root)'!r} did not settle in {SETTLE_PAINTS + 1} paints "
+        "(a view animates without end?)"
+    )
+
+
 def _check_page(
     session: _Session,
     store_id: str,
@@ -534,15 +578,14 @@ def _check_page(
     names: dict[str, tuple[str, str]],
     png_path: Path,
 ) -> PageResult:
-    """Three paints: the page as a reviewer sees it (the window), each of its views (requested
-    together), then each view with its contents removed."""
+    """The page as a reviewer sees it, window and views, once still (:func:`_settled_page`),
+    then each view with its contents removed (one paint more)."""
     t0 = time.monotonic()
     shown = _with_page(bp, page)
     views = list(page.views)
     _apply(session, store_id, shown, _tabs_are(page))
-    # The window first: a view can be captured only once a frame has laid it out.
-    png_path.write_bytes(session.client.take_screenshot())  # (a) what a reviewer sees
-    full = session.screenshots(views)
+    window, full, paints = _settled_page(session, page, views)
+    png_path.write_bytes(window)  # (a) what a reviewer sees
     session.alive()
     state = session.client.get_state()
     reports = {
@@ -551,20 +594,28 @@ def _check_page(
         if v.view_id in page.views
     }
     _apply(session, store_id, _contents_removed(shown, views), _emptied(views))
-    empty = session.screenshots(views)
+    empty = session.screenshots(views)  # laid out as the page was: every view is found
     results = [
         ViewResult(
             view_id=vid,
             name=names.get(vid, ("?", "?"))[0],
             view_class=names.get(vid, ("?", "?"))[1],
-            changed_fraction=changed_fraction(a, b),
+            changed_fraction=changed_fraction(a, b) if a and b else 0.0,
             reports=reports.get(vid, []),
-            problems=[p for p in (time_axis_problem(bp, vid),) if p is not None],
+            problems=[
+                p
+                for p in (time_axis_problem(bp, vid), None if b else "was not painted emptied")
+                if p is not None
+            ],
         )
         for vid, a, b in zip(views, full, empty, strict=True)
     ]
     return PageResult(
-        label=page.label, screenshot=str(png_path), views=results, seconds=time.monotonic() - t0
+        label=page.label,
+        screenshot=str(png_path),
+        views=results,
+        seconds=time.monotonic() - t0,
+        paints_to_settle=paints,
     )
 
 
@@ -613,10 +664,28 @@ def _run_check(
     t_start: float,
     progress: Callable[[str], None] | None,
 ) -> CheckReport:
+    """Each recording in a viewer of its own, as a reviewer opens one file: recordings of one
+    application id share the viewer's blueprint state, which a page of the check must not
+    leave to the next recording."""
+    with ThreadPoolExecutor(max_workers=max(1, VIEWERS)) as pool:
+        results = list(
+            pool.map(
+                lambda ps: _in_own_viewer(ps[0], ps[1], screens_dir, progress),
+                zip(paths, stems, strict=True),
+            )
+        )
+    report = CheckReport(recordings=results, seconds=time.monotonic() - t_start)
+    screens_dir.mkdir(parents=True, exist_ok=True)
+    (screens_dir / "report.json").write_text(report.to_json() + "\n")
+    return report
+
+
+def _in_own_viewer(
+    path: Path, stem: str, screens_dir: Path, progress: Callable[[str], None] | None
+) -> RecordingResult:
     session = _Session()
-    results: list[RecordingResult] = []
     try:
-        _check_each(session, paths, stems, screens_dir, results, progress)
+        return _check_one(session, path, stem, screens_dir, progress)
     except ViewerError:
         raise
     except Exception:
@@ -628,52 +697,44 @@ def _run_check(
         raise ViewerError(_adapter_hint(failure)) from None
     finally:
         session.close()
-    report = CheckReport(recordings=results, seconds=time.monotonic() - t_start)
-    screens_dir.mkdir(parents=True, exist_ok=True)
-    (screens_dir / "report.json").write_text(report.to_json() + "\n")
-    return report
 
 
-def _check_each(
+def _check_one(
     session: _Session,
-    paths: Sequence[Path],
-    stems: Sequence[str],
+    path: Path,
+    stem: str,
     screens_dir: Path,
-    results: list[RecordingResult],
     progress: Callable[[str], None] | None,
-) -> None:
-    for path, stem in zip(paths, stems, strict=True):
-        t0 = time.monotonic()
-        session.client.close("all")
-        session.client.open(str(path.resolve()))
-        state, rec = _wait_loaded(session, path)
-        timeline, landing = _pause_at_landing(session, rec)
-        bp = session.client.get_blueprint().blueprint
-        names = {v.view_id: (v.name, v.view_class) for v in state.views}
-        out_dir = screens_dir / stem
-        out_dir.mkdir(parents=True, exist_ok=True)
-        for old in out_dir.glob("*.png"):
-            old.unlink()
-        page_results = []
-        for i, page in enumerate(pages(bp), start=1):
-            png = out_dir / f"{i:02d}-{_slug(page.label)}.png"
-            page_results.append(_check_page(session, rec.store_id, bp, page, names, png))
-            if progress is not None:
-                r = page_results[-1]
-                bad = len(r.failures(str(path)))
-                progress(
-                    f"{stem}: {page.label or '(root)'} — {len(r.views)} views, "
-                    f"{'ok' if not bad else f'{bad} failing'} ({r.seconds:.1f} s)"
-                )
-        results.append(
-            RecordingResult(
-                path=str(path),
-                timeline=timeline,
-                time=landing,
-                pages=page_results,
-                seconds=time.monotonic() - t0,
+) -> RecordingResult:
+    t0 = time.monotonic()
+    session.client.open(str(path.resolve()))
+    state, rec = _wait_loaded(session, path)
+    timeline, landing = _pause_at_landing(session, rec)
+    bp = session.client.get_blueprint(store_id=rec.store_id).blueprint
+    names = {v.view_id: (v.name, v.view_class) for v in state.views}
+    out_dir = screens_dir / stem
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for old in out_dir.glob("*.png"):
+        old.unlink()
+    page_results = []
+    for i, page in enumerate(pages(bp), start=1):
+        png = out_dir / f"{i:02d}-{_slug(page.label)}.png"
+        page_results.append(_check_page(session, rec.store_id, bp, page, names, png))
+        if progress is not None:
+            r = page_results[-1]
+            bad = len(r.failures(str(path)))
+            progress(
+                f"{stem}: {page.label or '(root)'} — {len(r.views)} views, "
+                f"{'ok' if not bad else f'{bad} failing'} ({r.seconds:.1f} s, "
+                f"settled in {r.paints_to_settle} paints)"
             )
-        )
+    return RecordingResult(
+        path=str(path),
+        timeline=timeline,
+        time=landing,
+        pages=page_results,
+        seconds=time.monotonic() - t0,
+    )
 
 
 def _unique_stem(path: Path, paths: Sequence[Path]) -> str:
