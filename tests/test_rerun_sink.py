@@ -451,9 +451,7 @@ def test_overview_spans_the_whole_coast(rrd, products):
         np.testing.assert_allclose(views[origin]["view_range"], span, atol=1e-6)
 
 
-def test_stations_page_shows_only_seeing_stations_over_the_coast(
-    products, strict_rerun, tmp_path
-):
+def test_stations_page_shows_only_seeing_stations_over_the_coast(products, strict_rerun, tmp_path):
     """One Stations page: every station's elevation, and the azimuth, range and range rate of
     each station that sees the vehicle (a station that never does has no azimuth or range
     logged), all over the whole coast."""

@@ -188,7 +188,9 @@ def test_viewer_that_exits_is_one_line(monkeypatch, tmp_path):
     """A viewer that cannot run (here: an unknown flag) fails with its own error line."""
     real = viewer.viewer_command
     monkeypatch.setattr(
-        viewer, "viewer_command", lambda port, headless=False: [*real(port), "--no-such-flag"]
+        viewer,
+        "viewer_command",
+        lambda port, headless=False, window_size=None: [*real(port), "--no-such-flag"],
     )
     with pytest.raises(ViewerError, match="exited with code") as err:
         viewer.spawn_viewer(_free_port(), headless=True, timeout_s=10.0)

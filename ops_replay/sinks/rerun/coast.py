@@ -245,18 +245,16 @@ def _log_extrapolation_errors(rec: rr.RecordingStream, products: CoastProducts) 
 
 
 def _log_look_angles(rec: rr.RecordingStream, products: CoastProducts) -> None:
-    names = style.station_names(products.stations)
     ids = [s.id for s in products.stations]
     info = products.info
     for la in products.look_angles:
-        name = names.get(la.station, la.station)
         color = style.station_color_of(ids, la.station)
         vis = np.asarray(la.visible, dtype=bool)
-        for leaf, t_s, values, what in (
-            (paths.EL_DEG, la.t_s, np.degrees(la.el_rad), "elevation (deg)"),
-            (paths.RANGE_RATE_M_S, la.t_s, la.range_rate_m_s, "range rate (m/s)"),
-            (paths.AZ_DEG, la.t_s[vis], np.degrees(la.az_rad[vis]), "azimuth (deg)"),
-            (paths.RANGE_KM, la.t_s[vis], la.range_m[vis] / 1000.0, "range (km)"),
+        for leaf, t_s, values in (
+            (paths.EL_DEG, la.t_s, np.degrees(la.el_rad)),
+            (paths.RANGE_RATE_M_S, la.t_s, la.range_rate_m_s),
+            (paths.AZ_DEG, la.t_s[vis], np.degrees(la.az_rad[vis])),
+            (paths.RANGE_KM, la.t_s[vis], la.range_m[vis] / 1000.0),
         ):
             flight_series(
                 rec,
@@ -264,13 +262,12 @@ def _log_look_angles(rec: rr.RecordingStream, products: CoastProducts) -> None:
                 paths.look_angle(la.station, leaf),
                 t_s,
                 values,
-                name=f"{name} {what}",
+                name=la.station,  # the view's title says what and in which unit
                 color=color,
             )
 
 
 def _log_pointing_errors(rec: rr.RecordingStream, products: CoastProducts) -> None:
-    names = style.station_names(products.stations)
     for pe in products.pointing:
         flight_series(
             rec,
@@ -278,7 +275,7 @@ def _log_pointing_errors(rec: rr.RecordingStream, products: CoastProducts) -> No
             paths.pointing_error(pe.station, pe.chain, pe.model),
             pe.t_s,
             np.degrees(pe.angle_rad),
-            name=f"{names.get(pe.station, pe.station)}: {style.label(pe.chain, pe.model)}",
+            name=style.label(pe.chain, pe.model),  # the view's title names the station
             color=chain_color(products, pe.chain),
         )
 

@@ -730,7 +730,7 @@ def blueprint(p: EsscanProducts) -> rrb.Blueprint:
             *year_views(p),
             active_tab=0,
         ),
-        rrb.TimePanel(timeline=TIME_SINCE_INJECTION, state="expanded", play_state="paused"),
+        rrb.TimePanel(timeline=TIME_SINCE_INJECTION, state="collapsed", play_state="paused"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.BlueprintPanel(state="collapsed"),
     )

@@ -148,7 +148,7 @@ def blueprint(p: MonteCarloProducts) -> rrb.Blueprint:
     ]
     return rrb.Blueprint(
         rrb.Tabs(*tabs, active_tab=0),
-        rrb.TimePanel(timeline=FLIGHT_TIME, state="expanded", play_state="paused"),
+        rrb.TimePanel(timeline=FLIGHT_TIME, state="collapsed", play_state="paused"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.BlueprintPanel(state="collapsed"),
     )

@@ -466,8 +466,9 @@ def blueprint(p: WindowProducts) -> rrb.Blueprint:
             rrb.TextDocumentView(origin=paths.NOTES, name="Notes"),
             active_tab=0,
         ),
-        rrb.TimePanel(timeline=LAUNCH_DAY, play_state="paused"),
-        collapse_panels=False,
+        rrb.TimePanel(timeline=LAUNCH_DAY, state="collapsed", play_state="paused"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.BlueprintPanel(state="collapsed"),
     )
 
 

@@ -681,7 +681,7 @@ def _log_pointing_sources(rec: rr.RecordingStream, products: CoastProducts) -> N
             paths.radar_pointing_error(p.station, p.chain),
             p.t_s,
             np.asarray(p.err_rad, dtype=np.float64) * 1e3,
-            name=f"{p.station} {p.chain} pointing error (mrad)",
+            name=p.chain,  # the view's title names the station and the unit
             color=pointing_chain_color(chains, p.chain),
         )
 
@@ -1083,10 +1083,12 @@ def pointing_tab(products: CoastProducts) -> rrb.Container:
     errors = [v for v in errors if v is not None]
     if not errors:
         return rrb.Vertical(lanes, name="Pointing")
+    n_lanes = len({(p.station, p.chain) for p in tracks})
     return rrb.Vertical(
         lanes,
         rrb.Grid(*errors, grid_columns=min(3, len(errors))),
-        row_shares=[1, 1],
+        # a lane is ~36 px (its path and its bar); the plots keep at least a third
+        row_shares=[max(1.0, n_lanes / 5.0), 1.0],
         name="Pointing",
     )
 
