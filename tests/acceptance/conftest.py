@@ -71,6 +71,11 @@ BUNDLED: dict[str, Command] = {
         COAST,
         needs="capture",
     ),
+    "live_replay": Command(
+        "replay {out}/pslv_c25_coast.mcap --speed max --out {out}/live",
+        "live/pslv_c25_coast_live.rrd",
+        needs="capture",
+    ),
     "montecarlo": Command(
         f"montecarlo {COAST} --runs 100 --check --out {{out}}",
         "pslv_c25_coast/montecarlo.json",

@@ -156,6 +156,9 @@ class RecordingResult:
     time: int | None
     pages: list[PageResult]
     seconds: float
+    play_state: str | None = None
+    """As the recording's blueprint opens it (``Paused``, ``Playing``, ``Following``), before
+    the check pauses it."""
 
     def failures(self) -> list[str]:
         return [f for p in self.pages for f in p.failures(self.path)]
@@ -709,6 +712,8 @@ def _check_one(
     t0 = time.monotonic()
     session.client.open(str(path.resolve()))
     state, rec = _wait_loaded(session, path)
+    opened = session.client.get_blueprint(store_id=rec.store_id).blueprint
+    play_state = opened.get("/time_panel", {}).get("TimePanelBlueprint", {}).get("play_state")
     timeline, landing = _pause_at_landing(session, rec)
     bp = session.client.get_blueprint(store_id=rec.store_id).blueprint
     names = {v.view_id: (v.name, v.view_class) for v in state.views}
@@ -734,6 +739,7 @@ def _check_one(
         time=landing,
         pages=page_results,
         seconds=time.monotonic() - t0,
+        play_state=play_state,
     )
 
 
