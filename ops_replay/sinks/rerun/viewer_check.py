@@ -615,7 +615,7 @@ def _check_page(
     ]
     return PageResult(
         label=page.label,
-        screenshot=str(png_path),
+        screenshot=str(png_path.resolve()),
         views=results,
         seconds=time.monotonic() - t0,
         paints_to_settle=paints,
@@ -734,7 +734,7 @@ def _check_one(
                 f"settled in {r.paints_to_settle} paints)"
             )
     return RecordingResult(
-        path=str(path),
+        path=str(path.resolve()),
         timeline=timeline,
         time=landing,
         pages=page_results,
