@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ops_replay import __version__
-from ops_replay.errors import UserError
+from ops_replay.errors import UserError, one_line
 
 PROG = "ops-replay"
 DEFAULT_OUT = "recordings"
@@ -325,7 +325,7 @@ def _positive(text: str) -> int:
 
 
 def _say(message: str) -> None:
-    print(f"{PROG}: {' '.join(message.split())}", file=sys.stderr, flush=True)
+    print(f"{PROG}: {one_line(message)}", file=sys.stderr, flush=True)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

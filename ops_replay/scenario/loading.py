@@ -5,6 +5,8 @@ one-line :class:`~ops_replay.errors.ScenarioError`."""
 from __future__ import annotations
 
 import hashlib
+import os
+import stat
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -20,6 +22,7 @@ from .messages import describe_errors
 __all__ = [
     "DEFAULT_SCENARIO_PATH",
     "MAX_EXTENDS_DEPTH",
+    "MAX_SCENARIO_BYTES",
     "load_scenario",
     "read_scenario_table",
 ]
@@ -56,12 +59,45 @@ def _study_model(study: Any) -> type[ScenarioFile]:
 # --- the file and its extends chain ------------------------------------------------------------
 
 
-def _read_toml(path: str | Path) -> tuple[dict[str, Any], bytes]:
+MAX_SCENARIO_BYTES = 1024 * 1024
+"""The largest scenario file read (1 MiB; the bundled ones are under 20 kB)."""
+
+
+def _read_bytes(path: str | Path) -> bytes:
+    """The bytes of a regular file of at most :data:`MAX_SCENARIO_BYTES`; a device, FIFO,
+    directory or larger file is refused before anything is read (``/dev/zero`` never
+    fills memory, a FIFO never blocks)."""
     shown = str(path)
+    if "\0" in shown:
+        raise ScenarioError(f"{shown!r}: cannot read scenario: a file name has no NUL character")
     try:
-        raw = Path(path).read_bytes()
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except OSError as err:
         raise ScenarioError(f"{shown}: cannot read scenario: {err.strerror or err}") from None
+    with os.fdopen(fd, "rb") as file:
+        info = os.fstat(file.fileno())
+        if not stat.S_ISREG(info.st_mode):
+            raise ScenarioError(
+                f"{shown}: cannot read scenario: expected a regular file "
+                "(not a directory, device or pipe)"
+            )
+        if info.st_size > MAX_SCENARIO_BYTES:
+            raise ScenarioError(
+                f"{shown}: cannot read scenario: expected a file of at most "
+                f"{MAX_SCENARIO_BYTES} bytes (1 MiB; it has {info.st_size})"
+            )
+        raw = file.read(MAX_SCENARIO_BYTES + 1)
+    if len(raw) > MAX_SCENARIO_BYTES:  # grew while read
+        raise ScenarioError(
+            f"{shown}: cannot read scenario: expected a file of at most "
+            f"{MAX_SCENARIO_BYTES} bytes (1 MiB)"
+        )
+    return raw
+
+
+def _read_toml(path: str | Path) -> tuple[dict[str, Any], bytes]:
+    shown = str(path)
+    raw = _read_bytes(path)
     try:
         text = raw.decode("utf-8-sig")
     except UnicodeDecodeError as err:
@@ -88,15 +124,61 @@ def _merge(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
 
 
 MAX_EXTENDS_DEPTH = 4
+"""The longest ``extends`` chain: a file, its base, and up to 3 more bases."""
+
+
+def extends_roots(top: Path) -> list[Path]:
+    """The folders a chain starting at ``top`` may take its bases from (the ``extends``
+    rule): the folder of ``top`` (the file named on the command line) and below; the nearest
+    enclosing folder named ``scenarios`` (a project's scenario tree), and below; and the
+    bundled scenarios of ops-replay (``scenarios/``), and below."""
+    here = top.resolve().parent
+    roots = [here]
+    for folder in (here, *here.parents):
+        if folder.name == "scenarios":
+            roots.append(folder)
+            break
+    roots.append(DEFAULT_SCENARIO_PATH.resolve().parent)
+    return roots
+
+
+def _extends_target(path: Path, base_name: str, roots: list[Path]) -> Path:
+    """The base file ``extends = base_name`` in ``path`` names (relative to ``path``'s
+    folder, or absolute), if it resolves inside one of ``roots``; else a one-line error."""
+    if "\0" in base_name or not base_name.strip():
+        raise ScenarioError(
+            f"{path}: extends: expected a scenario file name without NUL or control "
+            f"characters (got {base_name!r})"
+        )
+    base_path = path.parent / base_name
+    try:
+        resolved = base_path.resolve()
+    except (OSError, RuntimeError, ValueError) as err:
+        raise ScenarioError(f"{path}: extends: cannot resolve {base_name!r}: {err}") from None
+    if not any(resolved.is_relative_to(root) for root in roots):
+        raise ScenarioError(
+            f"{path}: extends: expected a file inside {' or '.join(str(r) for r in roots)} "
+            f"(the scenario's folder, its scenarios tree or the bundled scenarios; "
+            f"got {base_name!r}, which is {resolved})"
+        )
+    return base_path
 
 
 def _resolve_extends(
-    path: Path, data: dict[str, Any], raw: bytes, depth: int = 0
+    path: Path,
+    data: dict[str, Any],
+    raw: bytes,
+    depth: int = 0,
+    chain: tuple[Path, ...] = (),
+    roots: list[Path] | None = None,
 ) -> tuple[dict[str, Any], bytes]:
     """A variant scenario names its base with ``extends = "base.toml"`` (relative to the
-    variant's folder) and states only what differs; tables merge key by key, except those it
-    lists in ``replace = ["expect", ...]``, which it states whole. The bytes hashed are the
-    whole chain's."""
+    variant's folder, inside the folders of :func:`extends_roots`) and states only what
+    differs; tables merge key by key, except those it lists in ``replace = ["expect", ...]``,
+    which it states whole. The bytes hashed are the whole chain's. A chain is at most
+    :data:`MAX_EXTENDS_DEPTH` bases long and has no cycle."""
+    roots = roots if roots is not None else extends_roots(path)
+    chain = (*chain, path.resolve())
     base_name = data.pop("extends", None)
     replace = data.pop("replace", [])
     if base_name is None:
@@ -107,14 +189,17 @@ def _resolve_extends(
         raise ScenarioError(f"{path}: replace: expected a list of table names (got {replace!r})")
     if not isinstance(base_name, str):
         raise ScenarioError(f"{path}: extends: expected a scenario file name (got {base_name!r})")
+    base_path = _extends_target(path, base_name, roots)
+    if base_path.resolve() in chain:
+        cycle = " -> ".join(p.name for p in (*chain, base_path.resolve()))
+        raise ScenarioError(f"{path}: extends: expected no cycle of extends (got {cycle})")
     if depth >= MAX_EXTENDS_DEPTH:
         raise ScenarioError(
-            f"{path}: extends: expected at most {MAX_EXTENDS_DEPTH} levels of "
-            "extends (is there a cycle?)"
+            f"{path}: extends: expected at most {MAX_EXTENDS_DEPTH} levels of extends "
+            f"(the chain {' -> '.join(p.name for p in chain)} goes on to {base_name!r})"
         )
-    base_path = path.parent / base_name
     base, base_raw = _read_toml(base_path)
-    base, base_raw = _resolve_extends(base_path, base, base_raw, depth + 1)
+    base, base_raw = _resolve_extends(base_path, base, base_raw, depth + 1, chain, roots)
     for key in replace:
         base.pop(key, None)
     return _merge(base, data), base_raw + b"\0" + raw
