@@ -13,7 +13,15 @@ from datetime import UTC, date, datetime, timedelta
 from pathlib import Path
 from typing import Annotated, Any, Self
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, PrivateAttr, field_validator
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    PrivateAttr,
+    field_validator,
+)
 
 from ops_replay import studies
 from ops_replay.errors import ScenarioError
@@ -21,6 +29,13 @@ from ops_replay.errors import ScenarioError
 from .messages import expected, show
 
 __all__ = [
+    "EARTH_MU_RANGE",
+    "EARTH_RADIUS_RANGE_M",
+    "FIRST_DATE",
+    "LAST_DATE",
+    "MAX_SEED",
+    "POLAR_RADIUS_M",
+    "SIGMA_FLOOR",
     "SUPPORTED_SCHEMA_VERSION",
     "Angle360",
     "Flag",
@@ -35,6 +50,9 @@ __all__ = [
     "StationId",
     "Text",
     "Vector3",
+    "at_most",
+    "check_count",
+    "check_norm",
     "parse_date",
     "parse_utc",
     "reject_duplicates",
@@ -45,6 +63,61 @@ __all__ = [
 SUPPORTED_SCHEMA_VERSION = 1
 
 Number = Annotated[float, Field(strict=True, allow_inf_nan=False)]
+
+# --- bounds shared by the studies (README, "Scenario bounds") -----------------------------------
+
+FIRST_DATE = date(1900, 1, 1)
+LAST_DATE = date(2200, 12, 31)
+"""Every date and time of a scenario lies in these years: the int64-nanosecond instants of the
+pipeline end in April 2262, and a study spans at most a year past its dates."""
+
+MAX_SEED = 2**63 - 1
+"""The largest seed: seeds are written as int64 (tables, recordings, captures)."""
+
+SIGMA_FLOOR = 1e-6
+"""The smallest standard deviation (of its unit: m, mrad, m/s, m/s²). Its square, 1e-12, is
+far above float64's smallest normal number (2.2e-308) and, beside variances of up to 1e12
+(σ ≤ 1e6), keeps every covariance a filter inverts within float64's 1e16 precision range
+per step: no underflow to a singular matrix (σ = 1e-300 squared is 0)."""
+
+EARTH_MU_RANGE = (3.9e14, 4.1e14)
+"""The Earth's gravitational parameter, m³/s², accepted: ±2.5 % around 3.986004418e14."""
+
+EARTH_RADIUS_RANGE_M = (6.3e6, 6.5e6)
+"""The Earth's equatorial radius, m, accepted (6,378,137 m, WGS-84)."""
+
+POLAR_RADIUS_M = 6356752.0
+"""The Earth's polar radius (WGS-84): no state may lie nearer the centre."""
+
+
+def at_most(limit: float, unit: str = "") -> AfterValidator:
+    """A bound above a field that keeps its own (pinned) lower-bound message."""
+    shown = f"{limit:g}" + (f" {unit}" if unit else "")
+
+    def check(value: float) -> float:
+        if value > limit:
+            raise expected(f"a number <= {shown}")
+        return value
+
+    return AfterValidator(check)
+
+
+def check_count(count: float, limit: int, what: str, *at: str | int, got: Any = ...) -> None:
+    """Refuse a size computed from several fields (samples, steps, days, cells) over ``limit``,
+    blaming ``at``."""
+    if not count <= limit:
+        raise expected(f"at most {limit:,} {what} (this gives {count:,.0f})", *at, got=got)
+
+
+def check_norm(
+    vector: tuple[float, float, float], low: float, high: float, what: str, *at: str | int
+) -> None:
+    """Refuse a vector whose length is outside [low, high] (``what`` names the bound)."""
+    norm = sum(x * x for x in vector) ** 0.5
+    if not low <= norm <= high:
+        raise expected(f"{what} (its length is {norm:.6g})", *at, got=list(vector))
+
+
 Integer = Annotated[int, Field(strict=True)]
 Flag = Annotated[bool, Field(strict=True)]
 Text = Annotated[str, Field(strict=True)]
@@ -110,7 +183,14 @@ def parse_utc(value: Any, example: str = "2013-11-05T09:08:00Z") -> datetime:
         raise expected(form)
     if parsed.tzinfo is None or parsed.utcoffset() != timedelta(0):
         raise expected(f"an ISO 8601 UTC time with Z or +00:00, like {example}")
+    _in_years(parsed.date())
     return parsed.astimezone(UTC)
+
+
+def _in_years(day: date) -> date:
+    if not FIRST_DATE <= day <= LAST_DATE:
+        raise expected(f"a date from {FIRST_DATE} to {LAST_DATE}", got=str(day))
+    return day
 
 
 def parse_date(value: Any, example: str = "2013-11-05") -> date:
@@ -119,12 +199,13 @@ def parse_date(value: Any, example: str = "2013-11-05") -> date:
     if isinstance(value, datetime):
         raise expected(form)
     if isinstance(value, date):
-        return value
+        return _in_years(value)
     if isinstance(value, str):
         try:
-            return date.fromisoformat(value)
+            day = date.fromisoformat(value)
         except ValueError:
             raise expected(form) from None
+        return _in_years(day)
     raise expected(form)
 
 
@@ -155,6 +236,13 @@ class ScenarioFile(ScenarioTable):
             )
         return version
 
+    @field_validator("seed")
+    @classmethod
+    def _int64(cls, seed: int) -> int:
+        if seed > MAX_SEED:
+            raise expected(f"an integer from 0 to 2**63 - 1 = {MAX_SEED}")
+        return seed
+
     @field_validator("study")
     @classmethod
     def _registered(cls, study: str) -> str:
@@ -184,6 +272,11 @@ class ScenarioFile(ScenarioTable):
         """A copy with another random seed (``seed`` an integer >= 0)."""
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ScenarioError(f"{self._path}: seed: expected an integer >= 0 (got {show(seed)})")
+        if seed > MAX_SEED:
+            raise ScenarioError(
+                f"{self._path}: seed: expected an integer from 0 to 2**63 - 1 = {MAX_SEED} "
+                f"(got {show(seed)})"
+            )
         copy = self.model_copy(update={"seed": seed})
         copy._path, copy._sha256 = self._path, self._sha256
         return copy

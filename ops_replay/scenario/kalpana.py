@@ -17,6 +17,9 @@ from typing import Annotated, Any, Literal, Self
 from pydantic import Field, field_validator, model_validator
 
 from .fields import (
+    EARTH_MU_RANGE,
+    EARTH_RADIUS_RANGE_M,
+    POLAR_RADIUS_M,
     Angle360,
     Flag,
     Integer,
@@ -26,6 +29,9 @@ from .fields import (
     ScenarioTable,
     Text,
     Vector3,
+    at_most,
+    check_count,
+    check_norm,
     parse_date,
     parse_utc,
     unique_by,
@@ -47,6 +53,15 @@ __all__ = [
     "StateInjection",
     "YearScanSpec",
 ]
+
+
+MAX_CANDIDATES = 200_000
+"""The most candidate launch times of the year scan (days × search span / candidate_step_min);
+the bundled scans have 33,215."""
+MAX_LIST = 100
+MAX_RADIUS_KM = 1e6
+"""No orbit reaches beyond 1,000,000 km (about 2.6 × the Moon's distance)."""
+MIN_RADIUS_KM = POLAR_RADIUS_M / 1000.0
 
 
 def _parse_utc(value: Any) -> datetime:
@@ -75,19 +90,31 @@ class EarthFixedInjection(ScenarioTable):
     fixed in the Earth frame, so RAAN = GAST(t_inj) + raan_minus_gast_deg (issue #4; GAST, the
     apparent sidereal angle, puts the node in the frame of the apparent Sun)."""
 
-    perigee_height_km: Positive
-    apogee_radius_km: Positive
+    perigee_height_km: Annotated[Positive, at_most(1e5, "km")]
+    apogee_radius_km: Annotated[Positive, at_most(MAX_RADIUS_KM, "km")]
     inclination_deg: Inclination
     arg_perigee_deg: Angle360
     mean_anomaly_deg: Angle360
     raan_minus_gast_deg: AngleSigned
+
+    @model_validator(mode="after")
+    def _above_perigee(self) -> Self:
+        perigee_km = MIN_RADIUS_KM + self.perigee_height_km
+        if not self.apogee_radius_km >= perigee_km:
+            raise expected(
+                f"an apogee radius >= the perigee's, about {perigee_km:.0f} km "
+                "(polar radius + perigee_height_km)",
+                "apogee_radius_km",
+                got=self.apogee_radius_km,
+            )
+        return self
 
 
 class ElementsInjection(ScenarioTable):
     """Six classical elements at an epoch; later launches keep RAAN − GAST(epoch)."""
 
     epoch_utc: datetime
-    semi_major_axis_km: Positive
+    semi_major_axis_km: Annotated[Positive, at_most(MAX_RADIUS_KM, "km")]
     eccentricity: Annotated[Number, Field(ge=0, lt=1, description="an eccentricity in [0, 1)")]
     inclination_deg: Inclination
     raan_deg: Angle360
@@ -98,6 +125,18 @@ class ElementsInjection(ScenarioTable):
     @classmethod
     def _utc(cls, value: Any) -> datetime:
         return _parse_utc(value)
+
+    @model_validator(mode="after")
+    def _above_surface(self) -> Self:
+        perigee_km = self.semi_major_axis_km * (1.0 - self.eccentricity)
+        if not perigee_km >= MIN_RADIUS_KM:
+            raise expected(
+                f"a perigee radius a (1 - e) >= {MIN_RADIUS_KM:.0f} km (the Earth's polar "
+                f"radius; this gives {perigee_km:.6g} km)",
+                "semi_major_axis_km",
+                got=self.semi_major_axis_km,
+            )
+        return self
 
 
 class StateInjection(ScenarioTable):
@@ -111,6 +150,19 @@ class StateInjection(ScenarioTable):
     @classmethod
     def _utc(cls, value: Any) -> datetime:
         return _parse_utc(value)
+
+    @model_validator(mode="after")
+    def _plausible(self) -> Self:
+        check_norm(
+            self.r_eci_km,
+            MIN_RADIUS_KM,
+            MAX_RADIUS_KM,
+            f"a position from {MIN_RADIUS_KM:.0f} km (the Earth's polar radius) to "
+            f"{MAX_RADIUS_KM:g} km from the centre",
+            "r_eci_km",
+        )
+        check_norm(self.v_eci_km_s, 0.1, 20.0, "a speed from 0.1 to 20 km/s", "v_eci_km_s")
+        return self
 
 
 class InjectionSpec(ScenarioTable):
@@ -135,17 +187,19 @@ class InjectionSpec(ScenarioTable):
 
 
 class ConstantsSpec(ScenarioTable):
-    mu_m3_s2: Positive
-    equatorial_radius_m: Positive
+    mu_m3_s2: Annotated[Number, Field(ge=EARTH_MU_RANGE[0], le=EARTH_MU_RANGE[1])]
+    equatorial_radius_m: Annotated[
+        Number, Field(ge=EARTH_RADIUS_RANGE_M[0], le=EARTH_RADIUS_RANGE_M[1])
+    ]
 
 
 class SensorSpec(ScenarioTable):
     mounting_angle_deg: Annotated[Number, Field(ge=0, lt=90)]
     scan_half_fov_deg: Annotated[Number, Field(gt=0, lt=90)]
     fov_margin_fraction: Annotated[Number, Field(ge=0, lt=1)]
-    step_s: Annotated[Number, Field(gt=0, le=600)]
-    gyro_calibration_margin_before_apogee_min: Annotated[Number, Field(ge=0)]
-    crossing_tolerance_s: Annotated[Number, Field(gt=0, le=6)]
+    step_s: Annotated[Number, Field(ge=1, le=600)]
+    gyro_calibration_margin_before_apogee_min: Annotated[Number, Field(ge=0, le=1440)]
+    crossing_tolerance_s: Annotated[Number, Field(ge=1e-3, le=6)]
 
 
 class EclipseSpec(ScenarioTable):
@@ -154,9 +208,9 @@ class EclipseSpec(ScenarioTable):
 
 
 class SpacecraftSpec(ScenarioTable):
-    mass_kg: Positive
-    lam_isp_s: Positive  # assumption (not in the paper)
-    lam_thrust_n: Positive  # assumption (not in the paper)
+    mass_kg: Annotated[Positive, at_most(1e6, "kg")]
+    lam_isp_s: Annotated[Positive, at_most(1000, "s")]  # assumption (not in the paper)
+    lam_thrust_n: Annotated[Positive, at_most(1e7, "N")]  # assumption (not in the paper)
     amf1_dv_fraction: Annotated[Number, Field(gt=0, le=1)]  # assumption: the burn plan
 
 
@@ -166,7 +220,7 @@ class YearScanSpec(ScenarioTable):
     search_start_min_of_day: Annotated[Number, Field(ge=0, lt=1440)]
     search_end_min_of_day: Annotated[Number, Field(gt=0, le=1440)]
     candidate_step_min: Annotated[Number, Field(gt=0, le=60)]
-    edge_tolerance_min: Annotated[Number, Field(gt=0, le=0.1)]
+    edge_tolerance_min: Annotated[Number, Field(ge=1e-4, le=0.1)]
 
     @field_validator("start_date", mode="before")
     @classmethod
@@ -181,6 +235,14 @@ class YearScanSpec(ScenarioTable):
                 "search_end_min_of_day",
                 got=self.search_end_min_of_day,
             )
+        span = self.search_end_min_of_day - self.search_start_min_of_day
+        check_count(
+            self.days * (span / self.candidate_step_min + 1),
+            MAX_CANDIDATES,
+            "candidate launch times (days x search span / candidate_step_min)",
+            "candidate_step_min",
+            got=self.candidate_step_min,
+        )
         return self
 
 
@@ -264,10 +326,10 @@ class CaseSpec(ScenarioTable):
 class AmfSpec(ScenarioTable):
     profile_before_min: Annotated[Number, Field(gt=0, le=300)]
     profile_after_min: Annotated[Number, Field(ge=0, le=300)]
-    step_s: Annotated[Number, Field(gt=0, le=600)]
-    dss_half_fov_deg: Positive
-    es_pitch_linear_deg: Positive
-    es_roll_linear_deg: Positive
+    step_s: Annotated[Number, Field(ge=1, le=600)]
+    dss_half_fov_deg: Annotated[Positive, at_most(180, "deg")]
+    es_pitch_linear_deg: Annotated[Positive, at_most(180, "deg")]
+    es_roll_linear_deg: Annotated[Positive, at_most(180, "deg")]
 
 
 MonthDay = Annotated[
@@ -304,7 +366,7 @@ class PublishedPenaltySpec(ScenarioTable):
 class InclinationSpec(ScenarioTable):
     reference_inclination_deg: Annotated[Number, Field(ge=0, le=5)]
     target_inclinations_deg: Annotated[
-        list[Annotated[Number, Field(ge=0, le=5)]], Field(min_length=1)
+        list[Annotated[Number, Field(ge=0, le=5)]], Field(min_length=1, max_length=MAX_LIST)
     ]
     target_node_deg: Angle360
     life_extension_months: Annotated[list[Annotated[Number, Field(ge=0)]], Field(min_length=1)]
@@ -354,13 +416,25 @@ class KalpanaScenario(ScenarioFile):
     spacecraft: SpacecraftSpec
     year_scan: YearScanSpec
     constraints: Annotated[
-        list[ConstraintSpec], Field(min_length=1, description="a list of [[constraints]] tables")
+        list[ConstraintSpec],
+        Field(
+            min_length=1,
+            max_length=MAX_LIST,
+            description="a list of 1 to 100 [[constraints]] tables",
+        ),
     ]
     alternative_windows: Annotated[
         list[AlternativeWindowSpec],
-        Field(default_factory=list, description="a list of [[alternative_windows]] tables"),
+        Field(
+            default_factory=list,
+            max_length=MAX_LIST,
+            description="a list of at most 100 [[alternative_windows]] tables",
+        ),
     ]
-    cases: Annotated[list[CaseSpec], Field(description="a list of [[cases]] tables")]
+    cases: Annotated[
+        list[CaseSpec],
+        Field(max_length=MAX_LIST, description="a list of at most 100 [[cases]] tables"),
+    ]
     amf: AmfSpec
     inclination: InclinationSpec
 

@@ -19,6 +19,10 @@ from ops_replay.errors import ScenarioError
 
 from ..core.timescales import utc_ns
 from .fields import (
+    EARTH_MU_RANGE,
+    EARTH_RADIUS_RANGE_M,
+    POLAR_RADIUS_M,
+    SIGMA_FLOOR,
     Flag,
     Latitude,
     Longitude,
@@ -29,12 +33,41 @@ from .fields import (
     StationId,
     Text,
     Vector3,
+    at_most,
+    check_count,
+    check_norm,
     parse_utc,
     reject_duplicates,
     unique_by,
     wrap_lon_deg,
 )
 from .messages import expected
+
+# --- bounds (README, "Scenario bounds") ---------------------------------------------------------
+
+MAX_SAMPLES = 1_000_000
+"""The most samples of the coast (span × sample_rate_hz) and extrapolation steps
+(span / step_s); the bundled coast has 16,000."""
+MAX_FLIGHT_S = 86_400.0
+"""Flight times (coast, burn, events, faults, tracks) lie in [-MAX_FLIGHT_S, MAX_FLIGHT_S]."""
+MAX_SPEED_M_S = 20_000.0
+MIN_SPEED_M_S = 100.0
+MAX_RADIUS_M = 1e9
+MAX_STATIONS = 100
+MAX_LIST = 1000
+MAX_CHAINS = 16
+
+FlightTime = Annotated[
+    Number,
+    Field(ge=-MAX_FLIGHT_S, le=MAX_FLIGHT_S, description="a flight time in [-86400, 86400] s"),
+]
+Sigma = Annotated[
+    Number,
+    Field(ge=SIGMA_FLOOR, le=1e6, description="a standard deviation in [1e-06, 1e+06] of its unit"),
+]
+Bias = Annotated[Number, Field(ge=-1e6, le=1e6, description="a bias in [-1e+06, 1e+06]")]
+SizeSigma = Annotated[Number, Field(gt=0, le=1000, description="a size in (0, 1000] sigma")]
+Height = Annotated[Number, Field(ge=-1000, le=100_000, description="a height in [-1000, 100000] m")]
 
 __all__ = [
     "FILTERS",
@@ -80,17 +113,21 @@ class Epoch(ScenarioTable):
 
 
 class Constants(ScenarioTable):
-    mu_m3_s2: Annotated[Number, Field(gt=0)]
-    equatorial_radius_m: Annotated[Number, Field(gt=0)]
-    inverse_flattening: Annotated[Number, Field(gt=0)]
-    j2: Annotated[Number, Field(gt=0)]
-    earth_rate_rad_s: Annotated[Number, Field(gt=0)]
+    """The Earth's constants, each within a stated range around its physical value."""
+
+    mu_m3_s2: Annotated[Number, Field(ge=EARTH_MU_RANGE[0], le=EARTH_MU_RANGE[1])]
+    equatorial_radius_m: Annotated[
+        Number, Field(ge=EARTH_RADIUS_RANGE_M[0], le=EARTH_RADIUS_RANGE_M[1])
+    ]
+    inverse_flattening: Annotated[Number, Field(ge=250, le=350)]
+    j2: Annotated[Number, Field(gt=0, le=2e-3)]
+    earth_rate_rad_s: Annotated[Number, Field(ge=7.0e-5, le=7.5e-5)]
 
 
 class Coast(ScenarioTable):
-    start_s: Number
+    start_s: FlightTime
     end_s: Number
-    sample_rate_hz: Annotated[Number, Field(gt=0)]
+    sample_rate_hz: Annotated[Number, Field(gt=0), at_most(1000, "Hz")]
 
     @field_validator("end_s")
     @classmethod
@@ -98,13 +135,44 @@ class Coast(ScenarioTable):
         start_s = info.data.get("start_s")
         if start_s is not None and not end_s > start_s:
             raise expected(f"a flight time after coast.start_s = {start_s!r} s")
+        if end_s > MAX_FLIGHT_S:
+            raise expected(f"a flight time <= {MAX_FLIGHT_S:g} s")
         return end_s
+
+    @model_validator(mode="after")
+    def _samples(self) -> Self:
+        n = (self.end_s - self.start_s) * self.sample_rate_hz
+        check_count(
+            n, MAX_SAMPLES, "samples ((end_s - start_s) x sample_rate_hz)", "sample_rate_hz"
+        )
+        return self
 
 
 class Burnout(ScenarioTable):
+    """A state above the Earth's surface with a finite, plausible speed."""
+
     frame: Literal["ecef", "eci"]
     r_m: Vector3
     v_m_s: Vector3
+
+    @model_validator(mode="after")
+    def _plausible(self) -> Self:
+        check_norm(
+            self.r_m,
+            POLAR_RADIUS_M,
+            MAX_RADIUS_M,
+            f"a position from {POLAR_RADIUS_M:.0f} m (the Earth's polar radius) to "
+            f"{MAX_RADIUS_M:g} m from the centre",
+            "r_m",
+        )
+        check_norm(
+            self.v_m_s,
+            MIN_SPEED_M_S,
+            MAX_SPEED_M_S,
+            f"a speed from {MIN_SPEED_M_S:g} to {MAX_SPEED_M_S:g} m/s",
+            "v_m_s",
+        )
+        return self
 
 
 class Burn(ScenarioTable):
@@ -113,12 +181,12 @@ class Burn(ScenarioTable):
     later, target 250 × 23,500 km): scenario inputs, labelled as such. Thrust along the
     inertial velocity; cut-off when the osculating apogee height reaches the target."""
 
-    ignition_s: Number
-    thrust_n: Annotated[Number, Field(gt=0)]
-    isp_s: Annotated[Number, Field(gt=0)]
-    mass_kg: Annotated[Number, Field(gt=0)]
-    target_apogee_height_km: Annotated[Number, Field(gt=0)]
-    separation_s: Number
+    ignition_s: FlightTime
+    thrust_n: Annotated[Number, Field(gt=0), at_most(1e8, "N")]
+    isp_s: Annotated[Number, Field(gt=0), at_most(1000, "s")]
+    mass_kg: Annotated[Number, Field(gt=0), at_most(1e7, "kg")]
+    target_apogee_height_km: Annotated[Number, Field(gt=0), at_most(1e6, "km")]
+    separation_s: FlightTime
     # A dispersion only the simulated truth flies (training, what-if): its thrust is
     # thrust_n × (1 + truth_thrust_error_fraction) and its Isp isp_s × (1 + …). The nominal
     # trajectory, the EKF's thrust model and the reported (nominal) cut-off keep the nominal
@@ -139,14 +207,14 @@ class Dynamics(ScenarioTable):
     j2: Flag
     drag: Flag
     atmosphere: Literal["vallado_exponential"]
-    ballistic_coefficient_m2_kg: Annotated[Number, Field(ge=0)]
+    ballistic_coefficient_m2_kg: Annotated[Number, Field(ge=0), at_most(1.0, "m²/kg")]
     rtol: Annotated[Number, Field(gt=0, lt=1e-3)]
-    atol_m: Annotated[Number, Field(gt=0)]
+    atol_m: Annotated[Number, Field(gt=0), at_most(1000, "m")]
 
 
 class NavChain(ScenarioTable):
-    position_sigma_m: Annotated[Number, Field(ge=0)]
-    velocity_sigma_m_s: Annotated[Number, Field(ge=0)]
+    position_sigma_m: Annotated[Number, Field(ge=0), at_most(1e6, "m")]
+    velocity_sigma_m_s: Annotated[Number, Field(ge=0), at_most(1e4, "m/s")]
 
 
 class Extrapolation(ScenarioTable):
@@ -155,6 +223,7 @@ class Extrapolation(ScenarioTable):
         list[Text],
         Field(
             min_length=1,
+            max_length=MAX_CHAINS + 1,
             description="a non-empty list of navigation chain names (or 'truth_start')",
         ),
     ]
@@ -175,11 +244,20 @@ class Visibility(ScenarioTable):
     refraction: Literal["none"]
     edge_tolerance_s: Annotated[Number, Field(gt=0, le=0.1)]
 
+    @field_validator("edge_tolerance_s")
+    @classmethod
+    def _floor(cls, tol: float) -> float:
+        if tol < 1e-6:
+            raise expected("a tolerance >= 1e-06 s (a microsecond)")
+        return tol
+
 
 class Pointing(ScenarioTable):
-    stations: Annotated[list[Text], Field(description="a list of station ids")]
-    dish_diameter_m: Annotated[Number, Field(gt=0)]
-    frequency_mhz: Annotated[Number, Field(gt=0)]
+    stations: Annotated[
+        list[Text], Field(max_length=MAX_STATIONS, description="a list of station ids")
+    ]
+    dish_diameter_m: Annotated[Number, Field(gt=0), at_most(1000, "m")]
+    frequency_mhz: Annotated[Number, Field(gt=0), at_most(1e6, "MHz")]
 
     @field_validator("stations")
     @classmethod
@@ -209,16 +287,16 @@ class FaultSpec(ScenarioTable):
         "telemetry_gap",
         "nav_chain_failure",
     ]
-    start_s: Number
-    end_s: Number | None = None
+    start_s: FlightTime
+    end_s: FlightTime | None = None
     station: Text | None = None
     chain: Text | None = None
-    chains: list[Text] | None = None
+    chains: Annotated[list[Text], Field(max_length=MAX_CHAINS)] | None = None
     fraction: Annotated[Number, Field(gt=0, le=1)] | None = None
-    size_sigma: Annotated[Number, Field(gt=0)] | None = None
-    range_m: Number = 0.0
-    az_mrad: Number = 0.0
-    el_mrad: Number = 0.0
+    size_sigma: SizeSigma | None = None
+    range_m: Bias = 0.0
+    az_mrad: Bias = 0.0
+    el_mrad: Bias = 0.0
 
     @model_validator(mode="after")
     def _complete(self) -> Self:
@@ -254,7 +332,7 @@ class EventSpec(ScenarioTable):
         Text,
         Field(pattern=r"^[A-Z0-9_]+$", description="an event code of capitals, digits and _"),
     ]
-    t_s: Number
+    t_s: FlightTime
     text: Text
     critical: Flag = False
 
@@ -262,10 +340,10 @@ class EventSpec(ScenarioTable):
 class TrackPoint(ScenarioTable):
     """A ship waypoint; ``height_m = None`` means the station's ``height_m``."""
 
-    t_s: Number
+    t_s: FlightTime
     lat_deg: Latitude
     lon_deg: Longitude
-    height_m: Number | None = None
+    height_m: Height | None = None
 
     @field_validator("lon_deg")
     @classmethod
@@ -279,7 +357,7 @@ class StationSpec(ScenarioTable):
     kind: Literal["ground", "ship"]
     lat_deg: Latitude
     lon_deg: Longitude
-    height_m: Number
+    height_m: Height
     mask_deg: MaskDeg | None = None
     """Per-station override of ``visibility.mask_deg``."""
     track: (
@@ -287,7 +365,8 @@ class StationSpec(ScenarioTable):
             list[TrackPoint],
             Field(
                 min_length=2,
-                description="a list of at least 2 [[stations.track]] waypoints",
+                max_length=10_000,
+                description="a list of 2 to 10000 [[stations.track]] waypoints",
             ),
         ]
         | None
@@ -327,43 +406,48 @@ class RadarOverride(ScenarioTable):
     """Per-station radar values that differ from the [tracking] defaults."""
 
     mask_deg: MaskDeg | None = None
-    sigma_range_m: Annotated[Number, Field(gt=0)] | None = None
-    sigma_az_mrad: Annotated[Number, Field(gt=0)] | None = None
-    sigma_el_mrad: Annotated[Number, Field(gt=0)] | None = None
-    bias_range_m: Number = 0.0
-    bias_az_mrad: Number = 0.0
-    bias_el_mrad: Number = 0.0
+    sigma_range_m: Sigma | None = None
+    sigma_az_mrad: Sigma | None = None
+    sigma_el_mrad: Sigma | None = None
+    bias_range_m: Bias = 0.0
+    bias_az_mrad: Bias = 0.0
+    bias_el_mrad: Bias = 0.0
     outlier_fraction: Annotated[
         Number, Field(ge=0, lt=1, description="a fraction of samples in [0, 1)")
     ] = 0.0
-    outlier_size_sigma: Annotated[Number, Field(gt=0)] = 20.0
+    outlier_size_sigma: SizeSigma = 20.0
 
 
 class Tracking(ScenarioTable):
     """Ship-borne radar tracking and the filters that process it (paper §4, §5)."""
 
-    radars: Annotated[list[Text], Field(description="a list of radar-equipped station ids")]
+    radars: Annotated[
+        list[Text],
+        Field(max_length=MAX_STATIONS, description="a list of radar-equipped station ids"),
+    ]
     mask_deg: MaskDeg
-    sigma_range_m: Annotated[Number, Field(gt=0)]
-    sigma_az_mrad: Annotated[Number, Field(gt=0)]
-    sigma_el_mrad: Annotated[Number, Field(gt=0)]
+    sigma_range_m: Sigma
+    sigma_az_mrad: Sigma
+    sigma_el_mrad: Sigma
     filters: Annotated[
         list[Literal["lkf_ca", "lkf_polar", "ekf"]],
         Field(min_length=1, description="a non-empty list from 'lkf_ca', 'lkf_polar', 'ekf'"),
     ]
-    gate_chi2: Annotated[Number, Field(gt=0, description="a chi-square gate > 0 (3 dof)")]
-    pool_after_s: Annotated[Number, Field(ge=0)]
+    gate_chi2: Annotated[
+        Number, Field(gt=0, le=1e6, description="a chi-square gate in (0, 1e6] (3 dof)")
+    ]
+    pool_after_s: Annotated[Number, Field(ge=0), at_most(MAX_FLIGHT_S, "s")]
     init_source: Text
-    init_velocity_sigma_m_s: Annotated[Number, Field(gt=0)]
-    init_acceleration_sigma_m_s2: Annotated[Number, Field(gt=0)]
-    lkf_ca_tau_c_s: Annotated[Number, Field(gt=0)]
-    lkf_polar_tau_c_s: Annotated[Number, Field(gt=0)]
+    init_velocity_sigma_m_s: Sigma
+    init_acceleration_sigma_m_s2: Sigma
+    lkf_ca_tau_c_s: Annotated[Number, Field(ge=1e-3, le=1e6)]
+    lkf_polar_tau_c_s: Annotated[Number, Field(ge=1e-3, le=1e6)]
     lkf_polar_gated: Flag = False
     """The polar filter's constant Q cannot follow the angles at closest approach: gated, its
     NIS runs into the hundreds there, the gate rejects every later measurement and the track is
     lost. Ungated (the default) it shows the degradation the paper reports and recovers."""
-    ekf_q_accel_m2_s3: Annotated[Number, Field(ge=0)]
-    ekf_q_accel_burn_m2_s3: Annotated[Number, Field(ge=0)] = 3e-2
+    ekf_q_accel_m2_s3: Annotated[Number, Field(ge=0, le=1e6)]
+    ekf_q_accel_burn_m2_s3: Annotated[Number, Field(ge=0, le=1e6)] = 3e-2
     """White acceleration PSD the EKF adds while it models the burn, for what the nominal
     thrust profile misses. 3e-2 m²/s³ covers a thrust-level error of ±1 % (a 3σ dispersion of a
     liquid upper stage): the unmodelled acceleration is 0.01 F/m, 0.031 m/s² at ignition to
@@ -441,17 +525,31 @@ class Scenario(ScenarioFile):
     burnout_state: Burnout
     dynamics: Dynamics
     navigation: Annotated[
-        dict[str, NavChain], Field(description="a table of [navigation.<chain>] tables")
+        dict[str, NavChain],
+        Field(
+            max_length=MAX_CHAINS,
+            description="a table of at most 16 [navigation.<chain>] tables",
+        ),
     ]
     extrapolation: Extrapolation
     visibility: Visibility
     pointing: Pointing
-    events: Annotated[list[EventSpec], Field(description="a list of [[events]] tables")]
+    events: Annotated[
+        list[EventSpec],
+        Field(max_length=MAX_LIST, description="a list of at most 1000 [[events]] tables"),
+    ]
     faults: Annotated[
         list[FaultSpec],
-        Field(default_factory=list, description="a list of [[faults]] tables"),
+        Field(
+            default_factory=list,
+            max_length=100,
+            description="a list of at most 100 [[faults]] tables",
+        ),
     ]
-    stations: Annotated[list[StationSpec], Field(description="a list of [[stations]] tables")]
+    stations: Annotated[
+        list[StationSpec],
+        Field(max_length=MAX_STATIONS, description="a list of at most 100 [[stations]] tables"),
+    ]
     burn: Burn | None = None
     tracking: Tracking | None = None
     priority: PointingPriority | None = None
@@ -485,6 +583,28 @@ class Scenario(ScenarioFile):
     @classmethod
     def _unique_ids(cls, stations: list[StationSpec]) -> list[StationSpec]:
         return unique_by(stations, "id", "a station id", "stations")
+
+    @model_validator(mode="after")
+    def _sizes(self) -> Self:
+        span = self.coast.end_s - self.coast.start_s
+        check_count(
+            span / self.extrapolation.step_s,
+            MAX_SAMPLES,
+            "extrapolation steps ((coast.end_s - coast.start_s) / step_s)",
+            "extrapolation",
+            "step_s",
+            got=self.extrapolation.step_s,
+        )
+        if self.burn is not None:
+            check_count(
+                (self.burn.separation_s - self.coast.start_s) * self.coast.sample_rate_hz,
+                MAX_SAMPLES,
+                "samples ((burn.separation_s - coast.start_s) x coast.sample_rate_hz)",
+                "burn",
+                "separation_s",
+                got=self.burn.separation_s,
+            )
+        return self
 
     @model_validator(mode="after")
     def _references(self) -> Self:

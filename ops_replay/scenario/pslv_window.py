@@ -28,12 +28,33 @@ from .fields import (
     ScenarioFile,
     ScenarioTable,
     StationId,
+    at_most,
+    check_count,
     parse_date,
     reject_duplicates,
     wrap_lon_deg,
 )
 from .messages import expected
-from .pslv_coast import Burnout, Constants, Epoch, StationSpec, Visibility
+from .pslv_coast import (
+    MAX_STATIONS,
+    Burnout,
+    Constants,
+    Epoch,
+    FlightTime,
+    Height,
+    StationSpec,
+    Visibility,
+)
+
+MAX_DAYS = 366
+"""The most launch days of a window study (a [window] span or a [[days]] list)."""
+MAX_CELLS = 60_000
+"""The most grid cells of one ship box ((lat span / grid_step_deg + 1) × (lon span / … + 1));
+the bundled boxes have 13,534 and 19,096."""
+MAX_CELL_DAYS = 1_500_000
+"""The most (cell, day) pairs of the grid search over every box (the bundled: 750,490)."""
+MAX_TRAJECTORY_SAMPLES = 200_000
+"""The most samples of one day's trajectory ((separation - search start + post) / step)."""
 
 __all__ = [
     "BurnSpec",
@@ -67,30 +88,30 @@ def _parse_time(value: Any) -> time:
 class WindowDynamics(ScenarioTable):
     j2: Annotated[bool, Field(strict=True)]
     drag: Annotated[bool, Field(strict=True)]
-    ballistic_coefficient_m2_kg: Annotated[Number, Field(ge=0)]
+    ballistic_coefficient_m2_kg: Annotated[Number, Field(ge=0), at_most(1.0, "m²/kg")]
     rtol: Annotated[Number, Field(gt=0, lt=1e-3)]
-    atol_m: Positive
+    atol_m: Annotated[Positive, at_most(1000, "m")]
 
 
 class WindowBurnout(Burnout):
     """The PS3 burn-out state, held fixed in the Earth frame on every day."""
 
-    t_s: Number
+    t_s: FlightTime
 
 
 class BurnSpec(ScenarioTable):
     """PS4 as a finite burn (reconstructions, not published values: see the scenario file)."""
 
-    thrust_n: Positive
-    isp_s: Positive
-    mass_kg: Positive
-    target_apogee_height_km: Positive
-    target_perigee_height_km: Positive  # checked and reported, not imposed
-    perigee_tolerance_km: Positive
-    separation_s: Number
+    thrust_n: Annotated[Positive, at_most(1e8, "N")]
+    isp_s: Annotated[Positive, at_most(1000, "s")]
+    mass_kg: Annotated[Positive, at_most(1e7, "kg")]
+    target_apogee_height_km: Annotated[Positive, at_most(1e6, "km")]
+    target_perigee_height_km: Annotated[Positive, at_most(1e6, "km")]  # checked, not imposed
+    perigee_tolerance_km: Annotated[Positive, at_most(1e4, "km")]
+    separation_s: FlightTime
     separation_mode: Literal["fixed_delay", "fixed_time"]
-    ignition_search_min_s: Number
-    ignition_search_max_s: Number
+    ignition_search_min_s: FlightTime
+    ignition_search_max_s: FlightTime
     aop_tolerance_deg: Annotated[Number, Field(gt=0, le=0.01)]
     sample_step_s: Annotated[Number, Field(gt=0, le=10)]
     post_separation_s: Annotated[Number, Field(ge=0, le=3600)]
@@ -109,6 +130,19 @@ class BurnSpec(ScenarioTable):
                 "separation_s",
                 got=self.separation_s,
             )
+        if self.aop_tolerance_deg < 1e-10:
+            raise expected(
+                "a tolerance >= 1e-10 deg", "aop_tolerance_deg", got=self.aop_tolerance_deg
+            )
+        span = max(self.separation_s, self.ignition_search_max_s) - self.ignition_search_min_s
+        check_count(
+            (span + self.post_separation_s) / self.sample_step_s,
+            MAX_TRAJECTORY_SAMPLES,
+            "trajectory samples per day ((separation_s - ignition_search_min_s + "
+            "post_separation_s) / sample_step_s)",
+            "sample_step_s",
+            got=self.sample_step_s,
+        )
         return self
 
 
@@ -163,6 +197,13 @@ class WindowSpan(ScenarioTable):
                 "last_date",
                 got=str(self.last_date),
             )
+        check_count(
+            (self.last_date - self.first_date).days + 1,
+            MAX_DAYS,
+            "launch days (first_date to last_date)",
+            "last_date",
+            got=str(self.last_date),
+        )
         return self
 
     def days(self) -> list[tuple[date, float]]:
@@ -194,7 +235,7 @@ class ShipBox(ScenarioTable):
     lat_max_deg: Latitude
     lon_min_deg: Longitude
     lon_max_deg: Longitude
-    height_m: Number
+    height_m: Height
 
     @field_validator("lon_min_deg", "lon_max_deg")
     @classmethod
@@ -216,6 +257,11 @@ class ShipBox(ScenarioTable):
                 got=self.lat_max_deg,
             )
         return self
+
+    def lon_span_deg(self) -> float:
+        """The box's width in longitude, east from lon_min_deg to lon_max_deg (across 180°
+        when lon_max_deg < lon_min_deg)."""
+        return (self.lon_max_deg - self.lon_min_deg) % 360.0
 
 
 class ShipsSpec(ScenarioTable):
@@ -242,7 +288,27 @@ class ShipsSpec(ScenarioTable):
     def _speed(self) -> Self:
         if self.reposition and self.transit_speed_kn is None:
             raise expected("a transit speed when reposition = true", "transit_speed_kn", got=None)
+        if self.sample_step_s < 0.01:
+            raise expected("a step >= 0.01 s", "sample_step_s", got=self.sample_step_s)
+        for i, box in enumerate(self.terminals):
+            check_count(
+                self.cells(box),
+                MAX_CELLS,
+                "grid cells per box ((lat span / grid_step_deg + 1) x (lon span / "
+                "grid_step_deg + 1))",
+                "terminals",
+                i,
+                "lon_max_deg",
+                got=box.lon_max_deg,
+            )
         return self
+
+    def cells(self, box: ShipBox) -> float:
+        """The number of grid cells of ``box`` at this grid step (an estimate, ±1 a side)."""
+        step = self.grid_step_deg
+        lat = (box.lat_max_deg - box.lat_min_deg) / step + 1
+        lon = box.lon_span_deg() / step + 1
+        return lat * lon
 
 
 class PslvWindowScenario(ScenarioFile):
@@ -253,13 +319,26 @@ class PslvWindowScenario(ScenarioFile):
     burn: BurnSpec
     elements: ElementsSpec
     window: WindowSpan | None = None
-    days: list[DaySpec] | None = None
+    days: (
+        Annotated[
+            list[DaySpec],
+            Field(max_length=MAX_DAYS, description="a list of at most 366 [[days]] tables"),
+        ]
+        | None
+    ) = None
     ships: ShipsSpec
     stations: Annotated[
-        list[StationSpec], Field(default_factory=list, description="a list of [[stations]]")
+        list[StationSpec],
+        Field(
+            default_factory=list,
+            max_length=MAX_STATIONS,
+            description="a list of at most 100 [[stations]]",
+        ),
     ]
     visibility: Visibility
-    reference_stations: Annotated[list[StationId], Field(default_factory=list)]
+    reference_stations: Annotated[
+        list[StationId], Field(default_factory=list, max_length=MAX_STATIONS)
+    ]
 
     @field_validator("days")
     @classmethod
@@ -283,6 +362,15 @@ class PslvWindowScenario(ScenarioFile):
                 "t_s",
                 got=self.burnout_state.t_s,
             )
+        n_days = len(self.days) if self.days is not None else len(self.window.days())  # type: ignore[union-attr]
+        check_count(
+            sum(self.ships.cells(b) for b in self.ships.terminals) * n_days,
+            MAX_CELL_DAYS,
+            "grid cells x launch days of the ship search",
+            "ships",
+            "grid_step_deg",
+            got=self.ships.grid_step_deg,
+        )
         dates = [d for d, _, _ in self.launch_days()]
         if (
             self.burn.separation_mode == "fixed_delay"
