@@ -32,6 +32,37 @@ def _port(text: str) -> int:
     return port
 
 
+MAX_SEED = 2**63 - 1
+"""Seeds are written as int64 (tables, recordings, captures)."""
+MAX_FLIGHT_S = 86_400.0
+"""--from-s / --to-s: flight times within a day of lift-off, either side."""
+MAX_SPEED = 1e6
+
+
+def _seed(text: str) -> int:
+    try:
+        seed = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if not 0 <= seed <= MAX_SEED:
+        raise argparse.ArgumentTypeError(
+            f"expected an integer from 0 to 2**63 - 1 = {MAX_SEED}, got {one_line(text, 60)}"
+        )
+    return seed
+
+
+def _flight_time(text: str) -> float:
+    try:
+        t = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a flight time in s, got {text!r}") from None
+    if not -MAX_FLIGHT_S <= t <= MAX_FLIGHT_S:  # NaN fails too
+        raise argparse.ArgumentTypeError(
+            f"expected a finite flight time in [-{MAX_FLIGHT_S:g}, {MAX_FLIGHT_S:g}] s, got {text!r}"
+        )
+    return t
+
+
 def _scenario_args(cmd: argparse.ArgumentParser, *, out: bool = True) -> None:
     """SCENARIO (default: the bundled one), --out DIR, --seed N and --quiet, as every
     scenario-running command takes them."""
@@ -49,7 +80,13 @@ def _scenario_args(cmd: argparse.ArgumentParser, *, out: bool = True) -> None:
             metavar="DIR",
             help=f"output directory (default: {DEFAULT_OUT})",
         )
-    cmd.add_argument("--seed", type=int, default=None, metavar="N", help="override the seed")
+    cmd.add_argument(
+        "--seed",
+        type=_seed,
+        default=None,
+        metavar="N",
+        help="override the seed (an integer from 0 to 2**63 - 1)",
+    )
     cmd.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
 
@@ -182,10 +219,18 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"viewer port (default: {DEFAULT_PORT})",
     )
     rep.add_argument(
-        "--from-s", type=float, default=None, metavar="T", help="stream from this flight time"
+        "--from-s",
+        type=_flight_time,
+        default=None,
+        metavar="T",
+        help="stream from this flight time (s, within a day of lift-off)",
     )
     rep.add_argument(
-        "--to-s", type=float, default=None, metavar="T", help="stream up to this flight time"
+        "--to-s",
+        type=_flight_time,
+        default=None,
+        metavar="T",
+        help="stream up to this flight time (after --from-s)",
     )
     rep.add_argument("--quiet", action="store_true", help="print nothing but errors")
     rep.add_argument("--check", action="store_true", help="check the scenario's [expect] bounds")
@@ -287,8 +332,11 @@ def _speed(text: str | None) -> tuple[bool, float | None]:
         x = float(text)
     except ValueError:
         raise UserError(f"--speed: expected a positive factor or 'max' (got {text!r})") from None
-    if not x > 0:
-        raise UserError(f"--speed: expected a positive factor or 'max' (got {text!r})")
+    if not 0 < x <= MAX_SPEED:  # NaN and inf fail too
+        raise UserError(
+            f"--speed: expected a positive finite factor up to {MAX_SPEED:g} or 'max' "
+            f"(got {text!r})"
+        )
     return True, x
 
 
@@ -296,6 +344,10 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     from ops_replay.pipeline.replay import execute_replay
 
     live, speed = _speed(args.speed)
+    if args.from_s is not None and args.to_s is not None and not args.to_s > args.from_s:
+        raise UserError(
+            f"--to-s: expected a flight time after --from-s = {args.from_s:g} s (got {args.to_s:g})"
+        )
     viewer = "spawn" if args.spawn else "serve" if args.serve else None
     if viewer is not None and not live:
         live, speed = True, 1.0  # a viewer without --speed: real time

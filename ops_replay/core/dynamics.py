@@ -47,6 +47,11 @@ class ForceModel:
         return "_".join(parts)
 
 
+class PropagationError(RuntimeError):
+    """The integrator gave up (a state that falls into the Earth, a force model out of any
+    physical range): bad input reaching the numerics, which the pipeline reports in one line."""
+
+
 def acceleration(r_m, v_m_s, model: ForceModel) -> np.ndarray:
     """Total acceleration for state(s) (..., 3) in ECI — vectorised form of :func:`_rhs`."""
     r = np.asarray(r_m, float)
@@ -149,5 +154,5 @@ def propagate(
         dense_output=True,
     )
     if not res.success:  # pragma: no cover - the integrator reports its own failure
-        raise RuntimeError(f"propagation failed: {res.message}")
+        raise PropagationError(f"propagation failed: {res.message}")
     return Propagation(t, res.y[:3].T.copy(), res.y[3:].T.copy(), res.sol, model, int(res.nfev))

@@ -17,7 +17,7 @@ from typing import Any
 from .. import studies
 from ..errors import OutputError, ScenarioError
 from ..products import RunInfo
-from ..products.summary import RunOutputs
+from ..products.summary import RunOutputs, non_finite_keys
 
 DEFAULT_PORT = 9876
 
@@ -85,9 +85,16 @@ def run_study(
     rrd_path = out_dir / f"{sc.name}.rrd"
     table_dir = out_dir / sc.name
     with progress_bar(study.load("n_steps")(sc) + 2, quiet=quiet) as advance:
-        products = build(sc, progress=advance)
+        products = numeric_boundary(sc, build, progress=advance)
         outputs = RunOutputs(rrd=str(rrd_path), tables=str(table_dir))
         summary = products.summary.replaced(outputs=outputs, **(amend() if amend else {}))
+        bad = non_finite_keys(summary)
+        if bad:  # nothing is written: a summary with NaN or inf would pass for a result
+            more = f" (+{len(bad) - 1} more)" if len(bad) > 1 else ""
+            raise ScenarioError(
+                f"{sc.path}: the run gave a non-finite number for {bad[0]}{more} in "
+                "summary.json; nothing was written (an input outside what the models hold?)"
+            )
         products = replace(products, summary=summary)
         # The tables (polars, which releases the GIL) are written on a thread while this one
         # writes the recording: the two sinks read the same frozen products.
@@ -105,6 +112,27 @@ def run_study(
     if viewer is not None:  # streams to the viewer and writes the .rrd; "serve" blocks until ^C
         write_recording(products, rrd_path, viewer=viewer, port=port)
     return products
+
+
+def numeric_boundary(sc: Any, build: Callable[..., Any], **kwargs: Any) -> Any:
+    """``build(sc, **kwargs)``, with the numeric failures that bad input can still cause
+    (the integrator giving up, a singular matrix, an overflow) as one line naming the
+    scenario (exit 2); any other exception is a bug and keeps its traceback."""
+    import numpy as np
+
+    from ..core.dynamics import PropagationError
+
+    try:
+        return build(sc, **kwargs)
+    except (PropagationError, np.linalg.LinAlgError, OverflowError, FloatingPointError) as err:
+        kind = {
+            PropagationError: "the trajectory could not be propagated",
+            np.linalg.LinAlgError: "a matrix could not be inverted",
+        }.get(type(err), "a number overflowed")
+        raise ScenarioError(
+            f"{sc.path}: {kind} ({type(err).__name__}: {err}); check the scenario's states, "
+            "force model and sigmas"
+        ) from None
 
 
 def check_expectations(sc: Any, summary: dict[str, Any], quiet: bool, table: str = "expect") -> int:

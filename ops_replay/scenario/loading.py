@@ -74,8 +74,8 @@ def _read_bytes(path: str | Path) -> bytes:
         fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except OSError as err:
         raise ScenarioError(f"{shown}: cannot read scenario: {err.strerror or err}") from None
-    with os.fdopen(fd, "rb") as file:
-        info = os.fstat(file.fileno())
+    try:
+        info = os.fstat(fd)
         if not stat.S_ISREG(info.st_mode):
             raise ScenarioError(
                 f"{shown}: cannot read scenario: expected a regular file "
@@ -86,7 +86,11 @@ def _read_bytes(path: str | Path) -> bytes:
                 f"{shown}: cannot read scenario: expected a file of at most "
                 f"{MAX_SCENARIO_BYTES} bytes (1 MiB; it has {info.st_size})"
             )
-        raw = file.read(MAX_SCENARIO_BYTES + 1)
+        raw = b""
+        while len(raw) <= MAX_SCENARIO_BYTES and (chunk := os.read(fd, 1 << 16)):
+            raw += chunk
+    finally:
+        os.close(fd)
     if len(raw) > MAX_SCENARIO_BYTES:  # grew while read
         raise ScenarioError(
             f"{shown}: cannot read scenario: expected a file of at most "

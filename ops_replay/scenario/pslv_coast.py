@@ -366,7 +366,7 @@ class StationSpec(ScenarioTable):
             Field(
                 min_length=2,
                 max_length=10_000,
-                description="a list of 2 to 10000 [[stations.track]] waypoints",
+                description="a list of at least 2 (at most 10000) [[stations.track]] waypoints",
             ),
         ]
         | None

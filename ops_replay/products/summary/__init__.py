@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import TypeVar
 
-from .base import NULL_WHEN_GIVEN, RunOutputs, SummaryModel, summary_json
+from .base import NULL_WHEN_GIVEN, RunOutputs, SummaryModel, non_finite_keys, summary_json
 from .coast import CoastSummary, ReplaySummary
 from .esscan import EsscanSummary
 from .expect import check_expect_keys, require_expect_keys
@@ -29,6 +29,7 @@ __all__ = [
     "SummaryModel",
     "WindowSummary",
     "check_expect_keys",
+    "non_finite_keys",
     "parse_summary",
     "require_expect_keys",
     "summary_json",

@@ -25,6 +25,7 @@ did; NaN is a number, written ``NaN`` as before.
 from __future__ import annotations
 
 import json
+import math
 from typing import Any, Self
 
 import numpy as np
@@ -37,7 +38,7 @@ from pydantic import (
     model_validator,
 )
 
-__all__ = ["NULL_WHEN_GIVEN", "RunOutputs", "SummaryModel", "summary_json"]
+__all__ = ["NULL_WHEN_GIVEN", "RunOutputs", "SummaryModel", "non_finite_keys", "summary_json"]
 
 
 class _NullWhenGiven:
@@ -139,3 +140,22 @@ def summary_json(summary: SummaryModel) -> str:
     always written it: ``json.dumps`` with a 2-space indent (ASCII, NaN as ``NaN``) and a final
     newline."""
     return json.dumps(summary.model_dump(mode="python"), indent=2) + "\n"
+
+
+def non_finite_keys(summary: SummaryModel) -> list[str]:
+    """The dotted keys of every NaN or infinite number in ``summary`` (what a run must not
+    publish: :func:`ops_replay.pipeline.run_study` refuses to write such a summary)."""
+    out: list[str] = []
+
+    def walk(value: Any, at: str) -> None:
+        if isinstance(value, float) and not math.isfinite(value):
+            out.append(at)
+        elif isinstance(value, dict):
+            for k, v in value.items():
+                walk(v, f"{at}.{k}" if at else str(k))
+        elif isinstance(value, list | tuple):
+            for i, v in enumerate(value):
+                walk(v, f"{at}[{i}]")
+
+    walk(summary.model_dump(mode="python"), "")
+    return out
