@@ -39,28 +39,18 @@ MAX_FLIGHT_S = 86_400.0
 MAX_SPEED = 1e6
 
 
-def _seed(text: str) -> int:
-    try:
-        seed = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if not 0 <= seed <= MAX_SEED:
-        raise argparse.ArgumentTypeError(
-            f"expected an integer from 0 to 2**63 - 1 = {MAX_SEED}, got {one_line(text, 60)}"
+def _flight_times(from_s: float | None, to_s: float | None) -> None:
+    """--from-s / --to-s: finite, within a day of lift-off, and in order (one line, exit 2)."""
+    for name, t in (("--from-s", from_s), ("--to-s", to_s)):
+        if t is not None and not -MAX_FLIGHT_S <= t <= MAX_FLIGHT_S:  # NaN fails too
+            raise UserError(
+                f"{name}: expected a finite flight time in [-{MAX_FLIGHT_S:g}, "
+                f"{MAX_FLIGHT_S:g}] s (got {t!r})"
+            )
+    if from_s is not None and to_s is not None and not to_s > from_s:
+        raise UserError(
+            f"--to-s: expected a flight time after --from-s = {from_s:g} s (got {to_s:g})"
         )
-    return seed
-
-
-def _flight_time(text: str) -> float:
-    try:
-        t = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a flight time in s, got {text!r}") from None
-    if not -MAX_FLIGHT_S <= t <= MAX_FLIGHT_S:  # NaN fails too
-        raise argparse.ArgumentTypeError(
-            f"expected a finite flight time in [-{MAX_FLIGHT_S:g}, {MAX_FLIGHT_S:g}] s, got {text!r}"
-        )
-    return t
 
 
 def _scenario_args(cmd: argparse.ArgumentParser, *, out: bool = True) -> None:
@@ -82,7 +72,7 @@ def _scenario_args(cmd: argparse.ArgumentParser, *, out: bool = True) -> None:
         )
     cmd.add_argument(
         "--seed",
-        type=_seed,
+        type=int,
         default=None,
         metavar="N",
         help="override the seed (an integer from 0 to 2**63 - 1)",
@@ -220,14 +210,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     rep.add_argument(
         "--from-s",
-        type=_flight_time,
+        type=float,
         default=None,
         metavar="T",
         help="stream from this flight time (s, within a day of lift-off)",
     )
     rep.add_argument(
         "--to-s",
-        type=_flight_time,
+        type=float,
         default=None,
         metavar="T",
         help="stream up to this flight time (after --from-s)",
@@ -344,10 +334,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     from ops_replay.pipeline.replay import execute_replay
 
     live, speed = _speed(args.speed)
-    if args.from_s is not None and args.to_s is not None and not args.to_s > args.from_s:
-        raise UserError(
-            f"--to-s: expected a flight time after --from-s = {args.from_s:g} s (got {args.to_s:g})"
-        )
+    _flight_times(args.from_s, args.to_s)
     viewer = "spawn" if args.spawn else "serve" if args.serve else None
     if viewer is not None and not live:
         live, speed = True, 1.0  # a viewer without --speed: real time
