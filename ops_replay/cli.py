@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ops_replay import __version__
-from ops_replay.errors import UserError
+from ops_replay.errors import UserError, one_line
 
 PROG = "ops-replay"
 DEFAULT_OUT = "recordings"
@@ -30,6 +30,27 @@ def _port(text: str) -> int:
     if not 1 <= port <= 65535:
         raise argparse.ArgumentTypeError(f"expected a port in 1..65535, got {port}")
     return port
+
+
+MAX_SEED = 2**63 - 1
+"""Seeds are written as int64 (tables, recordings, captures)."""
+MAX_FLIGHT_S = 86_400.0
+"""--from-s / --to-s: flight times within a day of lift-off, either side."""
+MAX_SPEED = 1e6
+
+
+def _flight_times(from_s: float | None, to_s: float | None) -> None:
+    """--from-s / --to-s: finite, within a day of lift-off, and in order (one line, exit 2)."""
+    for name, t in (("--from-s", from_s), ("--to-s", to_s)):
+        if t is not None and not -MAX_FLIGHT_S <= t <= MAX_FLIGHT_S:  # NaN fails too
+            raise UserError(
+                f"{name}: expected a finite flight time in [-{MAX_FLIGHT_S:g}, "
+                f"{MAX_FLIGHT_S:g}] s (got {t!r})"
+            )
+    if from_s is not None and to_s is not None and not to_s > from_s:
+        raise UserError(
+            f"--to-s: expected a flight time after --from-s = {from_s:g} s (got {to_s:g})"
+        )
 
 
 def _scenario_args(cmd: argparse.ArgumentParser, *, out: bool = True) -> None:
@@ -49,7 +70,13 @@ def _scenario_args(cmd: argparse.ArgumentParser, *, out: bool = True) -> None:
             metavar="DIR",
             help=f"output directory (default: {DEFAULT_OUT})",
         )
-    cmd.add_argument("--seed", type=int, default=None, metavar="N", help="override the seed")
+    cmd.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        metavar="N",
+        help="override the seed (an integer from 0 to 2**63 - 1)",
+    )
     cmd.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
 
@@ -182,10 +209,18 @@ def build_parser() -> argparse.ArgumentParser:
         help=f"viewer port (default: {DEFAULT_PORT})",
     )
     rep.add_argument(
-        "--from-s", type=float, default=None, metavar="T", help="stream from this flight time"
+        "--from-s",
+        type=float,
+        default=None,
+        metavar="T",
+        help="stream from this flight time (s, within a day of lift-off)",
     )
     rep.add_argument(
-        "--to-s", type=float, default=None, metavar="T", help="stream up to this flight time"
+        "--to-s",
+        type=float,
+        default=None,
+        metavar="T",
+        help="stream up to this flight time (after --from-s)",
     )
     rep.add_argument("--quiet", action="store_true", help="print nothing but errors")
     rep.add_argument("--check", action="store_true", help="check the scenario's [expect] bounds")
@@ -287,8 +322,11 @@ def _speed(text: str | None) -> tuple[bool, float | None]:
         x = float(text)
     except ValueError:
         raise UserError(f"--speed: expected a positive factor or 'max' (got {text!r})") from None
-    if not x > 0:
-        raise UserError(f"--speed: expected a positive factor or 'max' (got {text!r})")
+    if not 0 < x <= MAX_SPEED:  # NaN and inf fail too
+        raise UserError(
+            f"--speed: expected a positive finite factor up to {MAX_SPEED:g} or 'max' "
+            f"(got {text!r})"
+        )
     return True, x
 
 
@@ -296,6 +334,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     from ops_replay.pipeline.replay import execute_replay
 
     live, speed = _speed(args.speed)
+    _flight_times(args.from_s, args.to_s)
     viewer = "spawn" if args.spawn else "serve" if args.serve else None
     if viewer is not None and not live:
         live, speed = True, 1.0  # a viewer without --speed: real time
@@ -325,7 +364,7 @@ def _positive(text: str) -> int:
 
 
 def _say(message: str) -> None:
-    print(f"{PROG}: {' '.join(message.split())}", file=sys.stderr, flush=True)
+    print(f"{PROG}: {one_line(message)}", file=sys.stderr, flush=True)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
