@@ -63,6 +63,7 @@ from .. import __version__
 from ..core.frames import ecef_to_geodetic
 from ..errors import OutputError
 from ..products.capture import Capture
+from .atomic import atomic_file
 
 __all__ = [
     "CAPTURE_SCHEMA_VERSION",
@@ -517,7 +518,8 @@ def write_capture(
 
     ``capture.status`` and ``capture.events`` are written in log_time order (a stable sort), so
     they read back identical when the lists are time-sorted, as the simulation makes them.
-    The file is written in place, chunk by chunk: a crash leaves a readable prefix.
+    The file is written atomically (:mod:`.atomic`): a crash or kill leaves the previous
+    complete capture or none, and a symlink at ``path`` is refused, never followed.
 
     Raises ``ValueError`` for a capture that could not be read back as written (non-finite
     values, a stream not strictly increasing in log_time, an unknown status/level/quality, a
@@ -536,7 +538,7 @@ def write_capture(
         "enable_data_crcs": True,  # the data-section CRC in DataEnd (off by default)
     }
     try:
-        with path.open("wb") as stream:
+        with atomic_file(path) as stream:
             writer = Writer(stream, **writer_options)
             writer.start(
                 profile="", library=f"ops-replay/{__version__} mcap-python/{mcap.__version__}"

@@ -9,7 +9,6 @@ km appear only here at the edge, always with the unit in the column name.
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +16,7 @@ import polars as pl
 
 from ..errors import OutputError
 from ..products import CoastProducts
+from .atomic import atomic_path, output_folder
 from .json_file import write_json
 
 TABLES = (
@@ -317,18 +317,18 @@ FRAMES = {
 
 def write_frames(frames: dict, products, out_dir: Path) -> dict[str, Path]:
     """Write ``{name: make(products) -> DataFrame}`` as ``<name>.parquet`` and the products'
-    summary as ``summary.json`` into ``out_dir``; each file appears whole (written to a
-    temporary name, then renamed) so a crash never leaves a half-written table. Shared by every
-    study's tables sink."""
-    out_dir = Path(out_dir)
+    summary as ``summary.json`` into ``out_dir``; each file appears whole (:mod:`.atomic`: a
+    crash or kill leaves the previous complete table or none, and no temporary), and a symlink
+    at ``out_dir`` or at a table's path is refused, never followed. Shared by every study's
+    tables sink."""
+    out_dir = output_folder(Path(out_dir))
     written = {}
     try:
-        out_dir.mkdir(parents=True, exist_ok=True)
         for name, make in frames.items():
             path = out_dir / f"{name}.parquet"
-            tmp = path.with_suffix(".parquet.tmp")
-            make(products).write_parquet(tmp, statistics=False)
-            os.replace(tmp, path)
+            frame = make(products)
+            with atomic_path(path) as tmp:
+                frame.write_parquet(tmp, statistics=False)
             written[name] = path
         written["summary"] = write_json(products.summary, out_dir / "summary.json")
     except OSError as err:

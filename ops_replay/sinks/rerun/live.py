@@ -6,7 +6,9 @@ a local viewer on 127.0.0.1) and to ``<name>_live.rrd``, paced so that flight ti
 ``speed`` × wall-clock time (``speed=None``: as fast as possible). What a trainee sees arrives
 as it would have in flight; static content (Earth, stations, tracks) and the blueprint come
 first. Ctrl-C stops the stream: the live file is flushed and closed, a complete recording of
-what was streamed so far.
+what was streamed so far, and only then renamed into place (:mod:`ops_replay.sinks.atomic`):
+while streaming the live file has no name, so a killed replay leaves the previous complete
+``<name>_live.rrd`` or none, and a symlink at its path is refused.
 
 Lag is measured per slice as the wall-clock time by which a slice's sending finished after the
 instant its last flight time was due; the report gives its maximum and 99th percentile.
@@ -26,6 +28,7 @@ from rerun.chunk import Chunk, RrdReader
 
 from ...errors import ViewerError
 from ...products import RunInfo
+from ..atomic import atomic_path
 from .stream import FLIGHT_TIME, new_stream
 from .viewer import connect_command, serve_sink, spawn_viewer
 
@@ -102,57 +105,59 @@ def stream_live(
     if t0 == t_all_min:
         bounds[:, 0] = 0  # include anything before the first edge on the first slice
 
-    rec = new_stream(info)
-    sinks = [rr.FileSink(str(live_path))]
-    spawned = None
-    if viewer == "serve":
-        serve = serve_sink(port)
-        sinks.append(serve)
-        print(
-            f"Serving live; connect with: {connect_command(serve.uri)}  (Ctrl-C to stop)",
-            file=sys.stderr,
-        )
-    elif viewer == "spawn":
-        spawned = spawn_viewer(port, recording=rrd_path)
-        sinks.append(spawned.sink)
-    rec.set_sinks(*sinks, default_blueprint=blueprint)
-    sent = 0
-    lags = []
-    interrupted = False
-    streamed_until = t0
-    start = time.perf_counter()
-    try:
-        rec.send_chunks(static)
-        sent += len(static)
-        for k in range(len(edges) - 1):
-            lo, hi = bounds[:, k], bounds[:, k + 1]
-            out = []
-            for i in np.flatnonzero(hi > lo):
-                batch = temporal[i][0].slice(int(lo[i]), int(hi[i] - lo[i]))
-                out.extend(Chunk.from_record_batch(batch))
-            due = min(int(edges[k + 1]), t1) - t0
-            if speed is not None:
-                wait = start + due / 1e9 / speed - time.perf_counter()
-                if wait > 0:
-                    time.sleep(wait)
-            if out:
-                rec.send_chunks(out)
-                sent += len(out)
-            if speed is not None:
-                lags.append(time.perf_counter() - (start + due / 1e9 / speed))
-            streamed_until = min(int(edges[k + 1]), t1)
-            if progress is not None:
-                progress((streamed_until - t0) / 1e9, (t1 - t0) / 1e9)
-        rec.flush()
+    # The live file is unnamed until the stream ends (or is interrupted): then renamed.
+    with atomic_path(live_path) as tmp:
+        rec = new_stream(info)
+        sinks = [rr.FileSink(tmp)]
+        spawned = None
         if viewer == "serve":
-            print("Stream complete; still serving (Ctrl-C to stop)", file=sys.stderr)
-            while True:
-                time.sleep(0.5)
-    except KeyboardInterrupt:
-        interrupted = True
-    finally:
-        rec.flush()
-        rec.disconnect()  # the live file gets its footer: complete up to what was streamed
+            serve = serve_sink(port)
+            sinks.append(serve)
+            print(
+                f"Serving live; connect with: {connect_command(serve.uri)}  (Ctrl-C to stop)",
+                file=sys.stderr,
+            )
+        elif viewer == "spawn":
+            spawned = spawn_viewer(port, recording=rrd_path)
+            sinks.append(spawned.sink)
+        rec.set_sinks(*sinks, default_blueprint=blueprint)
+        sent = 0
+        lags = []
+        interrupted = False
+        streamed_until = t0
+        start = time.perf_counter()
+        try:
+            rec.send_chunks(static)
+            sent += len(static)
+            for k in range(len(edges) - 1):
+                lo, hi = bounds[:, k], bounds[:, k + 1]
+                out = []
+                for i in np.flatnonzero(hi > lo):
+                    batch = temporal[i][0].slice(int(lo[i]), int(hi[i] - lo[i]))
+                    out.extend(Chunk.from_record_batch(batch))
+                due = min(int(edges[k + 1]), t1) - t0
+                if speed is not None:
+                    wait = start + due / 1e9 / speed - time.perf_counter()
+                    if wait > 0:
+                        time.sleep(wait)
+                if out:
+                    rec.send_chunks(out)
+                    sent += len(out)
+                if speed is not None:
+                    lags.append(time.perf_counter() - (start + due / 1e9 / speed))
+                streamed_until = min(int(edges[k + 1]), t1)
+                if progress is not None:
+                    progress((streamed_until - t0) / 1e9, (t1 - t0) / 1e9)
+            rec.flush()
+            if viewer == "serve":
+                print("Stream complete; still serving (Ctrl-C to stop)", file=sys.stderr)
+                while True:
+                    time.sleep(0.5)
+        except KeyboardInterrupt:
+            interrupted = True
+        finally:
+            rec.flush()
+            rec.disconnect()  # the footer: complete up to what was streamed, then renamed
     wall = time.perf_counter() - start
     if spawned is not None:
         failure = spawned.failure()

@@ -7,8 +7,10 @@ Every recording of the package goes through here:
   start time), so two writes of the same products read back identically;
 - a recording id derived from the scenario's hash and seed (uuid5 in a fixed namespace), with
   qualifiers for recordings other than a run's own (the Monte Carlo's);
-- :func:`write_streams` writes the ``.rrd`` (blueprint embedded, footer written) and only then
-  streams to a viewer (:mod:`ops_replay.sinks.rerun.viewer`, loopback only);
+- :func:`write_streams` writes the ``.rrd`` (blueprint embedded, footer written; atomically,
+  :mod:`ops_replay.sinks.atomic`: a killed write leaves the previous complete file or none, a
+  symlink at the path is refused) and only then streams to a viewer
+  (:mod:`ops_replay.sinks.rerun.viewer`, loopback only);
   :func:`recording_writer` turns a study's ``send_all`` and ``blueprint`` into its
   ``write_recording``.
 
@@ -32,6 +34,7 @@ import rerun.blueprint as rrb
 
 from ...errors import ViewerError
 from ...products import RunInfo
+from ..atomic import atomic_path
 from . import paths
 from .style import Rgb
 from .viewer import SETTLE_S, connect_command, serve_sink, spawn_viewer
@@ -211,13 +214,14 @@ def write_streams(
         raise ValueError(f"viewer must be None, 'spawn' or 'serve', not {viewer!r}")
     rrd_path = Path(rrd_path)
     rrd_path.parent.mkdir(parents=True, exist_ok=True)
-    rec = new()
-    rec.set_sinks(rr.FileSink(str(rrd_path)), default_blueprint=bp)
-    try:
-        send(rec)
-        rec.flush()
-    finally:
-        rec.disconnect()  # closes the file and writes its footer
+    with atomic_path(rrd_path) as tmp:
+        rec = new()
+        rec.set_sinks(rr.FileSink(tmp), default_blueprint=bp)
+        try:
+            send(rec)
+            rec.flush()
+        finally:
+            rec.disconnect()  # closes the file and writes its footer, before the rename
     if viewer is None:
         return rrd_path
     spawned = None
