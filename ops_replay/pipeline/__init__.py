@@ -72,6 +72,7 @@ def run_study(
     ``<out>/<name>/`` tables and ``<out>/<name>.rrd``, print the summary, then (if asked)
     stream to a viewer. Returns the products."""
     from ..report.progress import progress_bar
+    from ..sinks.atomic import check_output_folder, check_output_path
 
     study = study_of(sc)
     build = build or study.load("build")
@@ -84,6 +85,8 @@ def run_study(
         raise OutputError(f"{out_dir}: cannot create the output directory: {err.strerror}") from err
     rrd_path = out_dir / f"{sc.name}.rrd"
     table_dir = out_dir / sc.name
+    check_output_path(rrd_path)  # a symlink there: one line, exit 2, before any work
+    check_output_folder(table_dir)
     with progress_bar(study.load("n_steps")(sc) + 2, quiet=quiet) as advance:
         products = build(sc, progress=advance)
         outputs = RunOutputs(rrd=str(rrd_path), tables=str(table_dir))

@@ -14,6 +14,8 @@ for one that wants a file object):
    ``fsync``-ed, linked to a hidden name in the same folder (``.<name>.<pid>.tmp``) and
    renamed over the final name. A rename replaces a symlink that appeared there meanwhile
    rather than following it. A killed run therefore leaves the previous complete file or none.
+   (Only a kill in the instant between the link and the rename — two system calls — can leave
+   the hidden name; it is swept at the next write.)
 
 Where ``O_TMPFILE`` or linking an unnamed file is not available (another OS, a filesystem
 without it), the content is written to the hidden named temporary directly and renamed the same
@@ -43,7 +45,15 @@ from typing import BinaryIO
 
 from ..errors import OutputError
 
-__all__ = ["atomic_file", "atomic_path", "check_output_path", "output_folder", "write_text"]
+__all__ = [
+    "atomic_file",
+    "atomic_path",
+    "check_output_folder",
+    "check_output_path",
+    "is_temporary",
+    "output_folder",
+    "write_text",
+]
 
 _AT_FDCWD = -100
 _AT_EMPTY_PATH = 0x1000
@@ -71,12 +81,20 @@ def check_output_path(final: Path) -> Path:
     return final
 
 
-def output_folder(folder: Path) -> Path:
-    """Create ``folder`` (and its parents); an ``OutputError`` if ``folder`` itself is a symlink
-    or not a directory. For the folders the package names inside the user's ``--out``."""
+def check_output_folder(folder: Path) -> Path:
+    """``folder`` if a directory (not a symlink) or nothing is there; else an ``OutputError``."""
     folder = Path(folder)
     if folder.is_symlink():
         raise OutputError(f"{folder}: is a symlink; refusing to write through it (remove it)")
+    if folder.exists() and not folder.is_dir():
+        raise OutputError(f"{folder}: exists and is not a directory")
+    return folder
+
+
+def output_folder(folder: Path) -> Path:
+    """Create ``folder`` (and its parents); an ``OutputError`` if ``folder`` itself is a symlink
+    or not a directory. For the folders the package names inside the user's ``--out``."""
+    folder = check_output_folder(Path(folder))
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except FileExistsError:
@@ -157,6 +175,10 @@ def _unnamed_supported(folder: Path) -> bool:
     return _unnamed_ok[dev]
 
 
+def _written(final: Path) -> None:
+    """Called when ``final``'s new content is complete, before it is named (a test's hook)."""
+
+
 @contextlib.contextmanager
 def atomic_path(final: Path) -> Iterator[str]:
     """A path to write ``final``'s content to (a library's file sink, ``write_parquet``…); on a
@@ -171,6 +193,7 @@ def atomic_path(final: Path) -> Iterator[str]:
         fd = os.open(folder, os.O_TMPFILE | os.O_WRONLY, 0o644)
         try:
             yield f"/proc/self/fd/{fd}"
+            _written(final)
             os.fsync(fd)
             _link_unnamed(fd, str(tmp))
             try:
@@ -187,6 +210,7 @@ def atomic_path(final: Path) -> Iterator[str]:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC | os.O_NOFOLLOW, 0o644)
         os.close(fd)
         yield str(tmp)
+        _written(final)
         fd = os.open(tmp, os.O_RDONLY | os.O_NOFOLLOW)
         try:
             os.fsync(fd)

@@ -79,6 +79,7 @@ from ..products.capture import (
     StationStatus,
     TruthStream,
 )
+from .atomic import atomic_file
 from .mcap_capture import (
     CAPTURE_SCHEMA_VERSION,
     FOXGLOVE_TO_LEVEL,
@@ -638,7 +639,7 @@ def rewrite_capture(
     if index_types not in _INDEX_TYPES:
         raise ValueError(f"index_types must be one of {sorted(_INDEX_TYPES)}")
     try:
-        with dst.open("wb") as stream:
+        with atomic_file(dst) as stream:  # renamed into place when complete
             writer = Writer(
                 stream,
                 chunk_size=int(chunk_size),

@@ -53,6 +53,7 @@ import rerun as rr
 
 from ops_replay.errors import UserError, ViewerError
 
+from ..atomic import atomic_file, write_text
 from . import viewer
 
 __all__ = [
@@ -588,7 +589,8 @@ def _check_page(
     views = list(page.views)
     _apply(session, store_id, shown, _tabs_are(page))
     window, full, paints = _settled_page(session, page, views)
-    png_path.write_bytes(window)  # (a) what a reviewer sees
+    with atomic_file(png_path) as f:  # (a) what a reviewer sees
+        f.write(window)
     session.alive()
     state = session.client.get_state()
     reports = {
@@ -679,7 +681,7 @@ def _run_check(
         )
     report = CheckReport(recordings=results, seconds=time.monotonic() - t_start)
     screens_dir.mkdir(parents=True, exist_ok=True)
-    (screens_dir / "report.json").write_text(report.to_json() + "\n")
+    write_text(screens_dir / "report.json", report.to_json() + "\n")
     return report
 
 
