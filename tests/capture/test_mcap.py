@@ -507,20 +507,27 @@ def test_truncated_at_50_offsets_recovers_every_complete_chunk(tmp_path, sweep_c
 
 
 def test_writer_killed_before_finish(tmp_path, capture, capture_file, monkeypatch):
-    """A writer that dies before ``finish()``: no DataEnd, summary or footer on disk."""
+    """A writer that dies before ``finish()``: the capture is written atomically (issue #12
+    §3), so the previous complete capture stays, byte-identical, and no temporary is left. What
+    a non-atomic writer would have left — everything but the chunk in memory, no DataEnd,
+    summary or footer — still reads back as a truncated prefix."""
 
     def killed(self):
         raise KeyboardInterrupt("killed before finish")
 
-    monkeypatch.setattr(Writer, "finish", killed)
     path = tmp_path / "killed.mcap"
+    path.write_bytes(capture_file.read_bytes())
+    monkeypatch.setattr(Writer, "finish", killed)
     with pytest.raises(KeyboardInterrupt):
         write_capture(capture, path)
     monkeypatch.undo()
-    size = path.stat().st_size
+    assert path.read_bytes() == capture_file.read_bytes()
+    assert [p.name for p in tmp_path.iterdir()] == ["killed.mcap"]
     layout = chunk_layout(capture_file)
-    assert layout[-2][1] <= size < layout[-1][1]  # everything but the chunk in memory
-    part = read_capture(path)
+    size = layout[-1][0]  # up to the last chunk, which was still in the writer's memory
+    prefix = tmp_path / "prefix.mcap"
+    prefix.write_bytes(capture_file.read_bytes()[:size])
+    part = read_capture(prefix)
     d = part.damage
     assert d.truncated and d.summary_missing and d.truncated_at_offset == size
     assert d.messages_recovered == sum(expected_prefix(layout, size).values())
