@@ -77,6 +77,21 @@ class CaptureMeta:
 
 
 @dataclass(frozen=True)
+class Lost:
+    """Messages of one channel that a capture lost, for one reason: ``not_read`` (a gap in the
+    channel's sequence numbers, or fewer than the summary's Statistics count — the times are
+    estimated from the neighbouring messages' rate) or the reason the reader rejected them
+    (``out_of_bounds``, ``non_finite``, … — the times are the messages' own log_times).
+    Times are flight time (s after lift-off), None when nothing tells them."""
+
+    channel: str
+    reason: str
+    count: int
+    t_first_s: float | None = None
+    t_last_s: float | None = None
+
+
+@dataclass(frozen=True)
 class Damage:
     """What reading a capture skipped or could not recover (reported, never a traceback)."""
 
@@ -87,10 +102,27 @@ class Damage:
     messages_recovered: int = 0
     skipped: dict[str, int] = field(default_factory=dict)  # reason → count
     notes: list[str] = field(default_factory=list)
+    lost: list[Lost] = field(default_factory=list)  # per channel and reason
+    unverified: list[str] = field(default_factory=list)  # checks the file did not allow
+    unknown_records: int = 0  # records of unknown type in the data section or in chunks
+    chunk_index_mismatches: int = 0  # chunks in the index not read, or read but not indexed
 
     @property
     def damaged(self) -> bool:
-        return self.truncated or self.summary_missing or self.crc_errors > 0
+        """Anything lost, corrupt or not verifiable: a replay of it exits 3."""
+        return bool(
+            self.truncated
+            or self.summary_missing
+            or self.crc_errors > 0
+            or self.lost
+            or self.unverified
+            or self.unknown_records
+            or self.chunk_index_mismatches
+        )
+
+    @property
+    def messages_lost(self) -> int:
+        return sum(x.count for x in self.lost)
 
 
 @dataclass(frozen=True)

@@ -54,9 +54,11 @@ import zstandard
 from google.protobuf import descriptor_pb2
 from google.protobuf.message import DecodeError
 from mcap.exceptions import McapError
+from mcap.opcode import Opcode
 from mcap.records import (
     Channel,
     Chunk,
+    ChunkIndex,
     DataEnd,
     Footer,
     Header,
@@ -64,8 +66,9 @@ from mcap.records import (
     MessageIndex,
     Metadata,
     Schema,
+    Statistics,
 )
-from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
+from mcap.stream_reader import CRCValidationError, StreamReader, get_chunk_data_stream
 from mcap.writer import IndexType, Writer
 
 from ..errors import CaptureError, OutputError
@@ -74,6 +77,7 @@ from ..products.capture import (
     CaptureMeta,
     Damage,
     LoggedEvent,
+    Lost,
     NavStream,
     RadarStream,
     StationStatus,
@@ -105,7 +109,15 @@ _MAX_NOTES = 20
 _MAX_UNCOMPRESSED = 1 << 30  # a chunk claiming more is corrupt (ours are ≈ 64 KiB)
 
 # What a record parser raises on bytes that are cut short or garbled.
-_RECORD_ERRORS = (McapError, struct.error, EOFError, ValueError, UnicodeDecodeError, MemoryError)
+_RECORD_ERRORS = (
+    McapError,
+    struct.error,
+    EOFError,
+    ValueError,
+    UnicodeDecodeError,
+    MemoryError,
+    OverflowError,  # a length field ≥ 2**63
+)
 # ... and what decompressing a garbled chunk raises (lz4.frame raises RuntimeError).
 _CHUNK_ERRORS = (*_RECORD_ERRORS, RuntimeError, zstandard.ZstdError)
 
@@ -153,6 +165,15 @@ class RawCapture:
     metadata: list[Metadata] = field(default_factory=list)
     messages: list[Message] = field(default_factory=list)
     footer: Footer | None = None
+    data_end: DataEnd | None = None
+    statistics: Statistics | None = None
+    chunk_indexes: list[ChunkIndex] = field(default_factory=list)
+    chunks_read: dict[int, bool] = field(default_factory=dict)  # chunk offset → intact
+    chunks_without_crc: int = 0
+    unknown_records: Counter = field(default_factory=Counter)  # "opcode 0x.." → count
+    lost_index: dict[int, list[int]] = field(default_factory=dict)  # corrupt chunks' log_times
+    sequences: dict[int, list[tuple[int, int]]] = field(default_factory=dict)  # set by decoding
+    rejected: dict[tuple[int, str], list[int]] = field(default_factory=dict)  # set by decoding
     truncated: bool = False
     truncated_at_offset: int | None = None
     crc_errors: int = 0
@@ -204,7 +225,7 @@ def _unpack_chunk(raw: RawCapture, chunk: Chunk, offset: int) -> bool:
         compression_ok = chunk.compression in ("", "zstd", "lz4")
         if not compression_ok:
             raise ValueError(f"unknown compression {chunk.compression!r}")
-        records = breakup_chunk(chunk, validate_crc=True)
+        records = _breakup_chunk(raw, chunk, offset)
     except CRCValidationError as err:
         raw.crc_errors += 1
         raw.note(f"chunk at byte {offset}: CRC mismatch ({err}); chunk skipped")
@@ -218,6 +239,46 @@ def _unpack_chunk(raw: RawCapture, chunk: Chunk, offset: int) -> bool:
     return True
 
 
+_KNOWN_OPCODES = {int(op) for op in Opcode}
+_CHUNK_RECORDS = {Opcode.CHANNEL: Channel, Opcode.SCHEMA: Schema}
+
+
+def _breakup_chunk(raw: RawCapture, chunk: Chunk, offset: int) -> list:
+    """The chunk's records (mcap's ``breakup_chunk``, which skips unknown record types silently
+    and trusts each record's length): unknown types are counted, a length past the chunk's end
+    is corruption."""
+    if chunk.uncompressed_crc == 0:
+        raw.chunks_without_crc += 1
+    stream, stream_length = get_chunk_data_stream(chunk, validate_crc=True)
+    records: list = []
+    while stream.count < stream_length:
+        opcode = stream.read1()
+        length = stream.read8()
+        if length > stream_length - stream.count:
+            raise ValueError(f"record length {length} past the chunk's end")
+        if opcode == Opcode.MESSAGE:
+            records.append(Message.read(stream, length))
+        elif opcode in _CHUNK_RECORDS:
+            records.append(_CHUNK_RECORDS[opcode].read(stream))
+        else:
+            raw.unknown_records[f"0x{opcode:02x}"] += 1
+            raw.note(f"chunk at byte {offset}: record of unknown type 0x{opcode:02x} skipped")
+            stream.read(length)
+    return records
+
+
+def _unknown_top_level(raw: RawCapture, data: bytes, offset: int, end: int) -> None:
+    """Records of unknown type between ``offset`` and ``end`` (the StreamReader skips them
+    without a word): counted and named by where they start."""
+    while offset + 9 <= end:
+        opcode, length = struct.unpack_from("<BQ", data, offset)
+        if opcode in _KNOWN_OPCODES:
+            return
+        raw.unknown_records[f"0x{opcode:02x}"] += 1
+        raw.note(f"record of unknown type 0x{opcode:02x} at byte {offset} skipped")
+        offset += 9 + length
+
+
 def _add_record(raw: RawCapture, record: object) -> None:
     if isinstance(record, Message):
         raw.messages.append(record)
@@ -229,6 +290,12 @@ def _add_record(raw: RawCapture, record: object) -> None:
         raw.metadata.append(record)
     elif isinstance(record, Header):
         raw.header = raw.header or record
+    elif isinstance(record, Statistics):
+        raw.statistics = raw.statistics or record
+    elif isinstance(record, ChunkIndex):
+        raw.chunk_indexes.append(record)
+    elif isinstance(record, DataEnd):
+        raw.data_end = raw.data_end or record
 
 
 def scan_capture(path: Path) -> RawCapture:
@@ -252,11 +319,16 @@ def scan_capture(path: Path) -> RawCapture:
         offset = stream.tell() + (len(MCAP_MAGIC) if validate else 0)  # magic checked above
         try:
             for record in records:
+                _unknown_top_level(raw, data, offset, stream.tell())  # one opcode looked at
                 if isinstance(record, Chunk):
                     last_chunk_bad = not _unpack_chunk(raw, record, offset)
+                    raw.chunks_read[offset] = not last_chunk_bad
                 elif isinstance(record, MessageIndex):
                     if last_chunk_bad:
                         raw.skipped["chunk_corrupt"] += len(record.records)
+                        raw.lost_index.setdefault(record.channel_id, []).extend(
+                            t for t, _ in record.records
+                        )
                 else:
                     last_chunk_bad = False
                     if isinstance(record, Footer):
@@ -440,8 +512,43 @@ def _decode(msg_class, required: tuple[str, ...], data: bytes):
     return m, None
 
 
+# Physical and time bounds (issue #12): a message outside them is damage, rejected as
+# ``out_of_bounds`` — the processing downstream (time grids, matrix inversions, orbit
+# elements) assumes them. Flight times within ±T_BOUND_S of lift-off (≈ 116 days).
+T_BOUND_S = 1e7
+RANGE_BOUNDS_M = (0.0, 1e8)  # slant range: beyond the Moon is not a launch range's radar
+SIGMA_RANGE_BOUNDS_M = (1e-3, 1e6)  # 1 mm … 1000 km: every covariance stays invertible
+SIGMA_ANGLE_BOUNDS_RAD = (1e-7, math.pi)  # 0.1 µrad … π
+RADIUS_BOUNDS_M = (6.0e6, 1e9)  # above the Earth's centre (polar radius 6,357 km), below 1e9
+SPEED_MAX_M_S = 1e5
+
+
+def _state_in_bounds(m) -> bool:
+    r = math.hypot(m.x_ecef_m, m.y_ecef_m, m.z_ecef_m)
+    v = math.hypot(m.vx_ecef_m_s, m.vy_ecef_m_s, m.vz_ecef_m_s)
+    return (
+        abs(m.t_s) <= T_BOUND_S
+        and RADIUS_BOUNDS_M[0] <= r <= RADIUS_BOUNDS_M[1]
+        and v <= SPEED_MAX_M_S
+    )
+
+
+def _radar_in_bounds(m) -> bool:
+    lo, hi = SIGMA_ANGLE_BOUNDS_RAD
+    return (
+        abs(m.t_s) <= T_BOUND_S
+        and RANGE_BOUNDS_M[0] < m.range_m <= RANGE_BOUNDS_M[1]
+        and abs(m.az_rad) <= 4 * math.pi
+        and abs(m.el_rad) <= math.pi / 2 + 1e-9
+        and SIGMA_RANGE_BOUNDS_M[0] <= m.sigma_range_m <= SIGMA_RANGE_BOUNDS_M[1]
+        and lo <= m.sigma_az_rad <= hi
+        and lo <= m.sigma_el_rad <= hi
+    )
+
+
 def _check(m, kind: str, name: str) -> str | None:
-    """Value checks per kind: finite floats, enumerations, topic consistency."""
+    """Value checks per kind: finite floats, enumerations, physical and time bounds, topic
+    consistency."""
     if kind == "radar":
         if not all(math.isfinite(getattr(m, f)) for f in _RADAR_FLOATS):
             return "non_finite"
@@ -450,20 +557,26 @@ def _check(m, kind: str, name: str) -> str | None:
             or min(m.sigma_range_m, m.sigma_az_rad, m.sigma_el_rad) <= 0
         ):
             return "bad_value"
+        if not _radar_in_bounds(m):
+            return "out_of_bounds"
         return "topic_mismatch" if m.station != name else None
     if kind == "nav":
         if not (math.isfinite(m.t_s) and all(math.isfinite(getattr(m, f)) for f in _XYZ)):
             return "non_finite"
         if not m.station:
             return "bad_value"
+        if not _state_in_bounds(m):
+            return "out_of_bounds"
         return "topic_mismatch" if m.chain != name else None
     if kind == "truth":
         if not (math.isfinite(m.t_s) and all(math.isfinite(getattr(m, f)) for f in _XYZ)):
             return "non_finite"
-        return None
+        return None if _state_in_bounds(m) else "out_of_bounds"
     if kind == "status":
         if not math.isfinite(m.t_s):
             return "non_finite"
+        if abs(m.t_s) > T_BOUND_S:
+            return "out_of_bounds"
         if m.status not in STATUS_VALUES:
             return "bad_value"
         return "topic_mismatch" if m.station != name else None
@@ -493,19 +606,26 @@ def _assemble(raw: RawCapture, meta: CaptureMeta) -> tuple[Capture, int]:
     }
     classes = {k: MESSAGE_CLASSES[s] for k, s in schema_of.items()}
     required = {k: REQUIRED_FIELDS.get(s, ()) for k, s in schema_of.items()}
+    sequences: dict[int, list[tuple[int, int]]] = {}  # channel → (sequence, log_time), all read
+    rejected: dict[tuple[int, str], list[int]] = {}  # (channel, reason) → log_times
     for message in raw.messages:
+        sequences.setdefault(message.channel_id, []).append((message.sequence, message.log_time))
         kind_name = dec.kind_of(message.channel_id)
         if isinstance(kind_name, str):
             skipped[kind_name] += 1
+            rejected.setdefault((message.channel_id, kind_name), []).append(message.log_time)
             continue
         kind, name, topic = kind_name
         m, reason = _decode(classes[kind], required[kind], message.data)
         if reason is None:
             reason = _check(m, kind, name)
+        if reason is None and abs(message.log_time - meta.liftoff_utc_ns) > T_BOUND_S * 1e9:
+            reason = "out_of_bounds"
         if reason is None:
             reason = dec.order(topic, message.log_time, message.data, kind == "events")
         if reason is not None:
             skipped[reason] += 1
+            rejected.setdefault((message.channel_id, reason), []).append(message.log_time)
             continue
         kept += 1
         lt = message.log_time
@@ -573,7 +693,160 @@ def _assemble(raw: RawCapture, meta: CaptureMeta) -> tuple[Capture, int]:
             a = np.array(got, float).reshape(-1, 7)
             truth = TruthStream(a[:, 0].copy(), a[:, 1:4].copy(), a[:, 4:7].copy())
     capture = Capture(meta, radars, nav, status, events, truth)
+    raw.sequences, raw.rejected = sequences, rejected
     return capture, kept
+
+
+# --------------------------------------------------------------------------------------------
+# Accounting for every message (issue #12)
+# --------------------------------------------------------------------------------------------
+
+# Skips that are not a loss: an exact copy of a kept message, and foreign data (a topic or a
+# schema this reader does not know — another system's channel in the same file).
+_NOT_LOST = {"duplicate", "unknown_topic", "wrong_schema"}
+
+
+def _topic(raw: RawCapture, cid: int) -> str:
+    channel = raw.channels.get(cid)
+    return channel.topic if channel is not None else f"channel {cid}"
+
+
+def _runs(missing: list[int]) -> list[tuple[int, int]]:
+    runs: list[tuple[int, int]] = []
+    for q in missing:
+        if runs and runs[-1][1] == q - 1:
+            runs[-1] = (runs[-1][0], q)
+        else:
+            runs.append((q, q))
+    return runs
+
+
+def _sequence_losses(
+    raw: RawCapture, cid: int, seen: dict[int, int], expected: int | None, liftoff: int
+) -> tuple[int, float | None, float | None]:
+    """(count, t_first_s, t_last_s) of the sequence numbers 0 … expected−1 (or … the highest
+    seen) that were not read; times interpolated at the channel's rate around each gap."""
+    top = expected if expected is not None else max(seen) + 1
+    have = sorted(q for q in seen if q < top)
+    missing_count = top - len(have)
+    if missing_count <= 0:
+        return 0, None, None
+    if len(have) == 0:
+        times = raw.lost_index.get(cid)
+        if times:
+            return missing_count, (min(times) - liftoff) / 1e9, (max(times) - liftoff) / 1e9
+        return missing_count, None, None
+    times_ns = np.array([seen[q] for q in have], float)
+    seqs = np.array(have, float)
+    dt = float(np.median(np.diff(times_ns) / np.diff(seqs))) if len(have) > 1 else 0.0
+    have_set = set(have)
+    missing = [q for q in range(top) if q not in have_set] if top <= 1 << 22 else []
+    if not missing:  # an absurd count: no times
+        return missing_count, None, None
+    firsts, lasts = [], []
+    for a, b in _runs(missing):
+        k = int(np.searchsorted(seqs, a))  # the first seen after the run
+        if 0 < k < len(seqs):
+            p, s_ = k - 1, k
+            step = (times_ns[s_] - times_ns[p]) / (seqs[s_] - seqs[p])
+            firsts.append(times_ns[p] + step * (a - seqs[p]))
+            lasts.append(times_ns[p] + step * (b - seqs[p]))
+        elif k == 0:
+            firsts.append(times_ns[0] - dt * (seqs[0] - a))
+            lasts.append(times_ns[0] - dt * (seqs[0] - b))
+        else:
+            firsts.append(times_ns[-1] + dt * (a - seqs[-1]))
+            lasts.append(times_ns[-1] + dt * (b - seqs[-1]))
+    return missing_count, (min(firsts) - liftoff) / 1e9, (max(lasts) - liftoff) / 1e9
+
+
+def _account(raw: RawCapture, liftoff: int) -> tuple[list[Lost], list[str], int]:
+    """Every message accounted for: (lost by channel and reason, what could not be verified,
+    chunk-index mismatches)."""
+    lost: list[Lost] = []
+    unverified: list[str] = []
+    stats = raw.statistics
+    counts = dict(stats.channel_message_counts) if stats is not None else {}
+    cids = sorted(set(raw.channels) | set(counts) | set(raw.sequences))
+    unnumbered = []
+    for cid in cids:
+        read = raw.sequences.get(cid, [])
+        seen: dict[int, int] = {}
+        for q, lt in read:
+            seen.setdefault(q, lt)
+        numbered = len(seen) > 1 or (len(read) == 1 and read[0][0] > 0)
+        expected = counts.get(cid)
+        if numbered or (not read and expected):
+            n, t0, t1 = (
+                _sequence_losses(raw, cid, seen, expected, liftoff)
+                if seen
+                else (
+                    expected or 0,
+                    *_index_span(raw, cid, liftoff),
+                )
+            )
+            if n:
+                lost.append(Lost(_topic(raw, cid), "not_read", n, t0, t1))
+            if expected is not None and seen and max(seen) >= expected:
+                raw.note(
+                    f"{_topic(raw, cid)}: sequence {max(seen)} read, the Statistics count is "
+                    f"{expected}"
+                )
+                unverified.append(f"{_topic(raw, cid)}: sequence numbers beyond its count")
+        elif len(read) > 1:
+            if expected is not None and expected > len(read):
+                t0, t1 = _index_span(raw, cid, liftoff)
+                lost.append(Lost(_topic(raw, cid), "not_read", expected - len(read), t0, t1))
+            unnumbered.append(_topic(raw, cid))
+    if unnumbered:
+        head = ", ".join(unnumbered[:5]) + (
+            f" and {len(unnumbered) - 5} more" if len(unnumbered) > 5 else ""
+        )
+        unverified.append(f"no sequence numbers (gaps not detectable) on {head}")
+    for (cid, reason), times in sorted(raw.rejected.items()):
+        if reason in _NOT_LOST:
+            continue
+        lost.append(
+            Lost(
+                _topic(raw, cid),
+                reason,
+                len(times),
+                (min(times) - liftoff) / 1e9,
+                (max(times) - liftoff) / 1e9,
+            )
+        )
+    if stats is None:
+        unverified.append("no Statistics record: per-channel message counts not checked")
+    if not raw.chunk_indexes and raw.chunks_read:
+        unverified.append("no chunk index: the chunks read not checked against it")
+    if raw.data_end is not None and raw.data_end.data_section_crc == 0:
+        unverified.append("data-section CRC absent (DataEnd CRC is 0)")
+    if raw.footer is not None and raw.footer.summary_crc == 0:
+        unverified.append("summary CRC absent (Footer CRC is 0)")
+    if raw.chunks_without_crc:
+        unverified.append(f"{raw.chunks_without_crc} chunks without a CRC")
+    mismatches = 0
+    indexed = {ci.chunk_start_offset for ci in raw.chunk_indexes}
+    for ci in raw.chunk_indexes:
+        if ci.chunk_start_offset not in raw.chunks_read:
+            mismatches += 1
+            raw.note(
+                f"chunk at byte {ci.chunk_start_offset} in the chunk index "
+                f"({(ci.message_start_time - liftoff) / 1e9:.1f}–"
+                f"{(ci.message_end_time - liftoff) / 1e9:.1f} s) was not read"
+            )
+    if raw.chunk_indexes:
+        for offset in sorted(set(raw.chunks_read) - indexed):
+            mismatches += 1
+            raw.note(f"chunk at byte {offset} is not in the chunk index")
+    return lost, unverified, mismatches
+
+
+def _index_span(raw: RawCapture, cid: int, liftoff: int) -> tuple[float | None, float | None]:
+    times = raw.lost_index.get(cid)
+    if times:
+        return (min(times) - liftoff) / 1e9, (max(times) - liftoff) / 1e9
+    return None, None
 
 
 def read_capture(path: Path) -> Capture:
@@ -587,6 +860,7 @@ def read_capture(path: Path) -> Capture:
     raw = scan_capture(path)
     meta = _meta(path, raw)
     capture, kept = _assemble(raw, meta)
+    lost, unverified, mismatches = _account(raw, meta.liftoff_utc_ns)
     damage = Damage(
         truncated=raw.truncated,
         truncated_at_offset=raw.truncated_at_offset,
@@ -595,6 +869,10 @@ def read_capture(path: Path) -> Capture:
         messages_recovered=kept,
         skipped=dict(sorted(raw.skipped.items())),
         notes=list(raw.notes),
+        lost=lost,
+        unverified=unverified,
+        unknown_records=sum(raw.unknown_records.values()),
+        chunk_index_mismatches=mismatches,
     )
     return Capture(
         capture.meta,

@@ -468,7 +468,12 @@ def test_rewritten_by_another_writer_reads_the_same(tmp_path, capture, capture_f
     assert dst.read_bytes() != capture_file.read_bytes()
     back = read_capture(dst)
     assert_same_capture(capture, back)
-    assert not back.damage.damaged and back.damage.skipped == {}
+    d = back.damage
+    assert d.skipped == {} and d.lost == [] and not (d.truncated or d.crc_errors)
+    # Written without Statistics (and, but for one layout, without the data-section CRC):
+    # what the file does not allow to check is named, and the capture is not "verified".
+    assert d.damaged and any("Statistics" in u for u in d.unverified)
+    assert any("data-section CRC" in u for u in d.unverified) != layout.get("enable_data_crcs", False)
 
 
 # ------------------------------------------------------------------------------------------
@@ -740,7 +745,27 @@ def test_hostile_messages_are_skipped_and_counted(tmp_path):
         "unknown_topic": 1,
         "wrong_schema": 3,
     }
-    assert not c.damage.damaged
+    # Every rejected message of a known channel is a loss, named with its channel and times;
+    # exact duplicates and foreign channels (unknown topic, other schema) are not.
+    lost = {(x.channel, x.reason): x.count for x in c.damage.lost}
+    assert lost == {
+        ("/radar/SHAR/measurement", "bad_value"): 2,
+        ("/radar/SHAR/measurement", "duplicate_time"): 1,
+        ("/radar/SHAR/measurement", "missing_field"): 1,
+        ("/radar/SHAR/measurement", "non_finite"): 2,
+        ("/radar/SHAR/measurement", "out_of_order"): 1,
+        ("/radar/SHAR/measurement", "schema_version"): 1,
+        ("/radar/SHAR/measurement", "topic_mismatch"): 1,
+        ("/radar/SHAR/measurement", "undecodable"): 1,
+        ("/telemetry/ins/state", "non_finite"): 1,
+        ("/events", "bad_value"): 1,
+        ("channel 99", "unknown_channel"): 1,
+    }
+    [nan] = [x for x in c.damage.lost if x.reason == "non_finite" and "radar" in x.channel]
+    assert (nan.t_first_s, nan.t_last_s) == pytest.approx((411.0, 411.1))
+    # Written with sequence 0 throughout: gaps cannot be told, and that is said.
+    assert any("no sequence numbers" in u for u in c.damage.unverified)
+    assert c.damage.damaged
     [shar] = [r for r in c.radars if r.station == "SHAR"]
     np.testing.assert_array_equal(shar.t_s, [410.0 + k / 10 for k in range(10)] + [411.7])
     assert [r.station for r in c.radars] == ["SHAR"]

@@ -30,6 +30,7 @@ __all__ = [
     "ExtrapolationEnd",
     "ExtrapolationRow",
     "Integrator",
+    "LostMessages",
     "ModelSensitivity",
     "PointingMaxError",
     "PointingSummary",
@@ -252,6 +253,23 @@ class Within10m(SummaryModel):
     verdict: str
 
 
+class LostMessages(SummaryModel):
+    """Messages of one channel the capture lost, for one reason."""
+
+    channel: str = Field(description="topic of the channel (or 'channel N' when unregistered)")
+    reason: str = Field(
+        description="not_read (a sequence gap or a shortfall against the Statistics count) or "
+        "the reader's reason for rejecting them (out_of_bounds, non_finite, bad_value, …)"
+    )
+    count: int = Field(description="messages lost")
+    t_first_s: float | None = Field(
+        description="flight time of the first lost message, s (estimated for not_read)"
+    )
+    t_last_s: float | None = Field(
+        description="flight time of the last lost message, s (estimated for not_read)"
+    )
+
+
 class Damage(SummaryModel):
     """What reading the capture skipped or could not recover."""
 
@@ -262,6 +280,10 @@ class Damage(SummaryModel):
     messages_recovered: int
     skipped: dict[str, int] = Field(description="skipped messages by reason")
     notes: list[str]
+    unknown_records: int = Field(description="records of unknown type (data section, chunks)")
+    chunk_index_mismatches: int = Field(
+        description="chunks in the chunk index that were not read, or read but not indexed"
+    )
 
 
 class ReplaySummary(SummaryModel):
@@ -270,7 +292,17 @@ class ReplaySummary(SummaryModel):
     capture: str = Field(description="path of the capture (.mcap)")
     notes: list[str] = Field(description="mismatches between the capture and the scenario")
     damage: Damage
-    damaged: bool = Field(description="the capture was truncated, had CRC errors or no summary")
+    lost: list[LostMessages] = Field(
+        description="lost messages by channel and reason, with time span"
+    )
+    unverified: list[str] = Field(
+        description="what could not be verified (a CRC, the Statistics counts, the chunk "
+        "index or a channel's sequence numbers absent)",
+    )
+    not_made: list[str] = Field(description="products the remaining data did not allow, and why")
+    damaged: bool = Field(
+        description="anything was lost, corrupt or could not be verified (the replay exits 3)"
+    )
 
 
 class CoastSummary(SummaryModel):
