@@ -6,11 +6,14 @@ optionally it streams the result live, paced by flight time, for controller trai
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import sys
 from pathlib import Path
 
 from ..errors import OutputError, ScenarioError
-from ..products.summary.coast import Damage, ReplaySummary
+from ..products import Event
+from ..products.summary.coast import Damage, LostMessages, ReplaySummary
 from ..scenario import DEFAULT_SCENARIO_PATH, Scenario, load_scenario
 from ..studies import accepting
 from . import check_expectations, coast, run_study, study_of
@@ -53,14 +56,81 @@ def scenario_for(capture, scenario_path: Path | None) -> Scenario:
                 f"(got {sc.study!r})"
             )
         return sc
-    path = DEFAULT_SCENARIO_PATH.parent / f"{capture.meta.scenario_name}.toml"
-    if not path.exists():
+    # The capture's metadata is data, never a path: its name is only matched against the
+    # bundled scenarios' names.
+    name = capture.meta.scenario_name
+    bundled = {p.stem: p for p in DEFAULT_SCENARIO_PATH.parent.glob("*.toml") if p.is_file()}
+    if name not in bundled:
+        shown = ascii(name[:80]) + ("…" if len(name) > 80 else "")
         raise ScenarioError(
-            f"{path}: the capture names scenario "
-            f"{capture.meta.scenario_name!r}, which is not bundled; pass "
-            "--scenario FILE"
+            f"the capture names scenario {shown}, which is not a bundled scenario; "
+            "pass --scenario FILE"
         )
-    return load_scenario(path)
+    return load_scenario(bundled[name])
+
+
+def _span(x) -> str:
+    if x.t_first_s is None:
+        return "time unknown"
+    if x.t_first_s == x.t_last_s:
+        return f"t = {x.t_first_s:.1f} s"
+    return f"t = {x.t_first_s:.1f}–{x.t_last_s:.1f} s"
+
+
+def loss_lines(damage) -> list[str]:
+    """One line per loss and per check that could not be made (printed even with --quiet)."""
+    lines = [f"lost: {x.channel}: {x.count} messages ({x.reason}), {_span(x)}" for x in damage.lost]
+    lines += [f"unverified: {u}" for u in damage.unverified]
+    if damage.unknown_records:
+        lines.append(f"unknown records: {damage.unknown_records} records of unknown type skipped")
+    if damage.chunk_index_mismatches:
+        lines.append(
+            f"chunk index: {damage.chunk_index_mismatches} chunks disagree with it (see notes)"
+        )
+    return lines
+
+
+def loss_events(damage, t_lo: float, t_hi: float) -> list[Event]:
+    """The recording's event log: a WARN per lost channel and reason, an ERROR for integrity
+    failures (at the loss's start, clipped to the coast; at its start when unknown)."""
+
+    def at(t):
+        return t_lo if t is None or not math.isfinite(t) else min(max(t, t_lo), t_hi)
+
+    events = [
+        Event(
+            at(x.t_first_s),
+            "CAPTURE_LOSS",
+            f"capture lost {x.count} messages of {x.channel} ({x.reason}), {_span(x)}",
+            level="WARN",
+        )
+        for x in damage.lost
+    ]
+    d = damage
+    if d.truncated or d.crc_errors or d.summary_missing or d.unknown_records:
+        events.append(
+            Event(
+                t_lo,
+                "CAPTURE_DAMAGED",
+                "capture damaged: "
+                + ", ".join(
+                    part
+                    for part, on in (
+                        (f"truncated at byte {d.truncated_at_offset}", d.truncated),
+                        (f"{d.crc_errors} CRC errors", d.crc_errors),
+                        ("no summary section", d.summary_missing),
+                        (f"{d.unknown_records} unknown records", d.unknown_records),
+                    )
+                    if on
+                ),
+                level="ERROR",
+            )
+        )
+    events += [
+        Event(t_lo, "CAPTURE_UNVERIFIED", f"capture not verified: {u}", level="WARN")
+        for u in d.unverified
+    ]
+    return events
 
 
 def execute_replay(
@@ -97,41 +167,73 @@ def execute_replay(
     out_dir = Path(out_dir)
     rrd_path = out_dir / f"{sc.name}.rrd"
 
+    damage = capture.damage
+    not_made: list[str] = []
+
     def process(sc, progress):
         try:
-            return coast.build_products(sc, progress=progress, capture=capture)
+            products = coast.build_products(sc, progress=progress, capture=capture)
         except coast.CaptureMismatch as err:
+            if damage.damaged:
+                # Nothing of the study can be made from what is left: say so and why.
+                raise ScenarioError(
+                    f"{capture_path}: damaged capture: what is left does not allow a replay "
+                    f"({err}); see the losses above"
+                ) from None
             raise ScenarioError(f"{capture_path}: does not fit scenario {sc.path}: {err}") from None
+        if damage.damaged:
+            cap = products.summary.capture
+            not_made.extend(f"extrapolation from {n}" for n in cap.chains_missing)
+            if cap.truth_note:
+                not_made.append(f"truth-based error figures: {cap.truth_note}")
+        if not damage.damaged:
+            return products
+        t_lo, t_hi = float(sc.coast.start_s), float(sc.coast.end_s)
+        events = sorted(
+            [*products.events, *loss_events(damage, t_lo, t_hi)], key=lambda ev: (ev.t_s, ev.name)
+        )
+        return dataclasses.replace(products, events=events)
 
     def amend():
+        fields = {k: v for k, v in vars(damage).items() if k not in ("lost", "unverified")}
         return {
             "replay": ReplaySummary(
                 capture=str(capture_path),
                 notes=notes,
-                damage=Damage.model_validate(vars(capture.damage)),
-                damaged=capture.damage.damaged,
+                damage=Damage.model_validate(fields),
+                lost=[LostMessages.model_validate(vars(x)) for x in damage.lost],
+                unverified=list(damage.unverified),
+                not_made=list(not_made),
+                damaged=damage.damaged,
             )
         }
 
+    if damage.damaged:  # before the work, and whatever --quiet says: losses are never silent
+        for line in loss_lines(damage):
+            print(line, file=sys.stderr)
     products = run_study(sc, out_dir, build=process, amend=amend, quiet=quiet)
+    for n in not_made:
+        print(f"not made: {n}", file=sys.stderr)
     if not quiet:
         for n in notes:
             print(f"note: {n}")
-        if capture.damage.damaged:
-            d = capture.damage
-            print(
-                f"capture damaged: {d.messages_recovered} messages recovered"
-                + (f", truncated at byte {d.truncated_at_offset}" if d.truncated else "")
-                + (", no summary section" if d.summary_missing else "")
-                + (f", {d.crc_errors} CRC errors" if d.crc_errors else ""),
-                file=sys.stderr,
-            )
-        skipped = {k: v for k, v in capture.damage.skipped.items() if v}
-        if skipped:
-            print(
-                "skipped messages: " + ", ".join(f"{k} {v}" for k, v in skipped.items()),
-                file=sys.stderr,
-            )
+    if damage.damaged:
+        d = damage
+        print(
+            f"capture damaged: {d.messages_recovered} messages recovered"
+            + (f", {d.messages_lost} lost" if d.lost else "")
+            + (f", truncated at byte {d.truncated_at_offset}" if d.truncated else "")
+            + (", no summary section" if d.summary_missing else "")
+            + (f", {d.crc_errors} CRC errors" if d.crc_errors else "")
+            + (f", {len(d.unverified)} checks not possible" if d.unverified else ""),
+            file=sys.stderr,
+        )
+    skipped = {k: v for k, v in damage.skipped.items() if v}
+    if skipped:
+        print(
+            "skipped messages: " + ", ".join(f"{k} {v}" for k, v in skipped.items()),
+            file=sys.stderr,
+        )
     if live:
         from ..sinks.rerun.live import stream_live
 
@@ -169,6 +271,6 @@ def execute_replay(
     code = 130 if live and rep.interrupted else 0
     if check and code == 0:
         code = check_expectations(sc, products.summary.model_dump(), quiet)
-    if capture.damage.damaged:
+    if damage.damaged:
         return EXIT_DAMAGED
     return code
