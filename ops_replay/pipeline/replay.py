@@ -183,7 +183,11 @@ def execute_replay(
             raise ScenarioError(f"{capture_path}: does not fit scenario {sc.path}: {err}") from None
         if damage.damaged:
             cap = products.summary.capture
-            not_made.extend(f"extrapolation from {n}" for n in cap.chains_missing)
+            for n in cap.chains_missing:
+                if "carried back" in n:  # made, from less: a degraded start
+                    notes.append(f"degraded: extrapolation from {n}")
+                else:
+                    not_made.append(f"extrapolation from {n}")
             if cap.truth_note:
                 not_made.append(f"truth-based error figures: {cap.truth_note}")
         if not damage.damaged:
@@ -214,6 +218,9 @@ def execute_replay(
     products = run_study(sc, out_dir, build=process, amend=amend, quiet=quiet)
     for n in not_made:
         print(f"not made: {n}", file=sys.stderr)
+    for n in notes if damage.damaged else []:
+        if n.startswith("degraded: "):
+            print(n, file=sys.stderr)
     if not quiet:
         for n in notes:
             print(f"note: {n}")

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..core import frames
 from ..core.dynamics import propagate
+from ..core.kepler import kepler_universal
 from ..core.navigation import chain_generator, perturbed_state
 from ..products import LookAngles, StationGeometry, Window
 from ..products.capture import (
@@ -244,6 +245,15 @@ def simulate_capture(sc: Scenario) -> Capture:
     return simulate(sc).capture
 
 
+def _first_state_after_loss(capture: Capture, nav, t0: float, t_end: float) -> int | None:
+    """Index of a damaged capture's first state of ``nav`` inside the coast, or None (an
+    intact capture: a missing state there is the scenario's own, e.g. a failed chain)."""
+    if not capture.damage.damaged or nav is None:
+        return None
+    inside = np.flatnonzero((nav.t_s > t0) & (nav.t_s <= t_end))
+    return int(inside[0]) if inside.size else None
+
+
 def chain_starts(sc: Scenario, fr, capture: Capture, truth) -> tuple[dict, list[str]]:
     """Each extrapolation chain's start, in ECI: that chain's telemetry state at the coast's
     start (issue #5 §2: "both run and replay start each chain from that chain's telemetry state
@@ -262,7 +272,23 @@ def chain_starts(sc: Scenario, fr, capture: Capture, truth) -> tuple[dict, list[
         nav = by_chain.get(chain)
         hit = None if nav is None else np.flatnonzero(np.abs(nav.t_s - t0) < 1e-6)
         if hit is None or hit.size == 0:
-            notes.append(f"{chain}: no telemetry state at t = {t0:.1f} s")
+            later = _first_state_after_loss(capture, nav, t0, float(fr.t_s[-1]))
+            if later is None:
+                notes.append(f"{chain}: no telemetry state at t = {t0:.1f} s")
+                continue
+            # A damaged capture lost the chain's state at t0 (issue #12): start from its
+            # first state left, carried back to t0 on a two-body orbit — named, not silent.
+            k = later
+            t1 = float(nav.t_s[k])
+            r1, v1 = frames.eci_from_ecef_state(
+                nav.r_ecef_m[k], nav.v_ecef_m_s[k], t1, fr.theta0_rad, fr.earth.omega_rad_s
+            )
+            r, v = kepler_universal(r1, v1, [t0 - t1], fr.earth.mu_m3_s2)
+            starts[chain] = (r[0], v[0])
+            notes.append(
+                f"{chain}: no telemetry state at t = {t0:.1f} s (lost from the capture): "
+                f"started from its state at t = {t1:.1f} s carried back on a two-body orbit"
+            )
             continue
         k = int(hit[0])
         starts[chain] = frames.eci_from_ecef_state(

@@ -168,7 +168,7 @@ class RawCapture:
     data_end: DataEnd | None = None
     statistics: Statistics | None = None
     chunk_indexes: list[ChunkIndex] = field(default_factory=list)
-    chunks_read: dict[int, bool] = field(default_factory=dict)  # chunk offset → intact
+    chunks_read: dict[int, tuple[int, int, int]] = field(default_factory=dict)  # offset → key
     chunks_without_crc: int = 0
     unknown_records: Counter = field(default_factory=Counter)  # "opcode 0x.." → count
     lost_index: dict[int, list[int]] = field(default_factory=dict)  # corrupt chunks' log_times
@@ -267,6 +267,12 @@ def _breakup_chunk(raw: RawCapture, chunk: Chunk, offset: int) -> list:
     return records
 
 
+def _chunk_key(chunk: Chunk | ChunkIndex) -> tuple[int, int, int]:
+    """What a chunk and its index entry share, other than the offset (which shifts when an
+    earlier chunk is lost): its time span and uncompressed size."""
+    return chunk.message_start_time, chunk.message_end_time, chunk.uncompressed_size
+
+
 def _unknown_top_level(raw: RawCapture, data: bytes, offset: int, end: int) -> None:
     """Records of unknown type between ``offset`` and ``end`` (the StreamReader skips them
     without a word): counted and named by where they start."""
@@ -322,7 +328,7 @@ def scan_capture(path: Path) -> RawCapture:
                 _unknown_top_level(raw, data, offset, stream.tell())  # one opcode looked at
                 if isinstance(record, Chunk):
                     last_chunk_bad = not _unpack_chunk(raw, record, offset)
-                    raw.chunks_read[offset] = not last_chunk_bad
+                    raw.chunks_read[offset] = _chunk_key(record)
                 elif isinstance(record, MessageIndex):
                     if last_chunk_bad:
                         raw.skipped["chunk_corrupt"] += len(record.records)
@@ -731,10 +737,10 @@ def _sequence_losses(
     missing_count = top - len(have)
     if missing_count <= 0:
         return 0, None, None
-    if len(have) == 0:
-        times = raw.lost_index.get(cid)
-        if times:
-            return missing_count, (min(times) - liftoff) / 1e9, (max(times) - liftoff) / 1e9
+    exact = raw.lost_index.get(cid)
+    if exact and len(exact) == missing_count:  # the lost chunk's message index: exact times
+        return missing_count, (min(exact) - liftoff) / 1e9, (max(exact) - liftoff) / 1e9
+    if len(have) < 2:
         return missing_count, None, None
     times_ns = np.array([seen[q] for q in have], float)
     seqs = np.array(have, float)
@@ -757,7 +763,7 @@ def _sequence_losses(
         else:
             firsts.append(times_ns[-1] + dt * (a - seqs[-1]))
             lasts.append(times_ns[-1] + dt * (b - seqs[-1]))
-    return missing_count, (min(firsts) - liftoff) / 1e9, (max(lasts) - liftoff) / 1e9
+    return missing_count, float(min(firsts) - liftoff) / 1e9, float(max(lasts) - liftoff) / 1e9
 
 
 def _account(raw: RawCapture, liftoff: int) -> tuple[list[Lost], list[str], int]:
@@ -826,9 +832,13 @@ def _account(raw: RawCapture, liftoff: int) -> tuple[list[Lost], list[str], int]
     if raw.chunks_without_crc:
         unverified.append(f"{raw.chunks_without_crc} chunks without a CRC")
     mismatches = 0
-    indexed = {ci.chunk_start_offset for ci in raw.chunk_indexes}
+    indexed = Counter(_chunk_key(ci) for ci in raw.chunk_indexes)
+    read = Counter(raw.chunks_read.values())
     for ci in raw.chunk_indexes:
-        if ci.chunk_start_offset not in raw.chunks_read:
+        key = _chunk_key(ci)
+        if read[key] > 0:
+            read[key] -= 1
+        else:
             mismatches += 1
             raw.note(
                 f"chunk at byte {ci.chunk_start_offset} in the chunk index "
@@ -836,9 +846,12 @@ def _account(raw: RawCapture, liftoff: int) -> tuple[list[Lost], list[str], int]
                 f"{(ci.message_end_time - liftoff) / 1e9:.1f} s) was not read"
             )
     if raw.chunk_indexes:
-        for offset in sorted(set(raw.chunks_read) - indexed):
-            mismatches += 1
-            raw.note(f"chunk at byte {offset} is not in the chunk index")
+        for offset, key in sorted(raw.chunks_read.items()):
+            if indexed[key] > 0:
+                indexed[key] -= 1
+            else:
+                mismatches += 1
+                raw.note(f"chunk at byte {offset} is not in the chunk index")
     return lost, unverified, mismatches
 
 
