@@ -77,6 +77,48 @@ def _span(x) -> str:
     return f"t = {x.t_first_s:.1f}–{x.t_last_s:.1f} s"
 
 
+def drop_off_grid(sc: Scenario, capture):
+    """Radar samples off the scenario's tracking grid (a damaged log_time, say) are lost, not a
+    traceback: dropped and named (issue #12)."""
+    import numpy as np
+
+    from ..products.capture import Lost
+    from .flight import liftoff_frame
+
+    grid = liftoff_frame(sc).t_s
+    radars, lost = [], []
+    for rs in capture.radars:
+        idx = np.clip(np.searchsorted(grid, rs.t_s - 1e-6), 0, len(grid) - 1)
+        ok = np.abs(grid[idx] - rs.t_s) < 1e-6
+        if ok.all():
+            radars.append(rs)
+            continue
+        bad = rs.t_s[~ok]
+        lost.append(
+            Lost(
+                f"/radar/{rs.station}/measurement",
+                "off_grid",
+                int(bad.size),
+                float(bad.min()),
+                float(bad.max()),
+            )
+        )
+        radars.append(
+            dataclasses.replace(
+                rs,
+                **{
+                    f.name: getattr(rs, f.name)[ok]
+                    for f in dataclasses.fields(rs)
+                    if isinstance(getattr(rs, f.name), np.ndarray)
+                },
+            )
+        )
+    if not lost:
+        return capture
+    damage = dataclasses.replace(capture.damage, lost=[*capture.damage.lost, *lost])
+    return dataclasses.replace(capture, radars=radars, damage=damage)
+
+
 def loss_lines(damage) -> list[str]:
     """One line per loss and per check that could not be made (printed even with --quiet)."""
     lines = [f"lost: {x.channel}: {x.count} messages ({x.reason}), {_span(x)}" for x in damage.lost]
@@ -167,6 +209,7 @@ def execute_replay(
     out_dir = Path(out_dir)
     rrd_path = out_dir / f"{sc.name}.rrd"
 
+    capture = drop_off_grid(sc, capture)
     damage = capture.damage
     not_made: list[str] = []
 
