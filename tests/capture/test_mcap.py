@@ -473,7 +473,9 @@ def test_rewritten_by_another_writer_reads_the_same(tmp_path, capture, capture_f
     # Written without Statistics (and, but for one layout, without the data-section CRC):
     # what the file does not allow to check is named, and the capture is not "verified".
     assert d.damaged and any("Statistics" in u for u in d.unverified)
-    assert any("data-section CRC" in u for u in d.unverified) != layout.get("enable_data_crcs", False)
+    assert any("data-section CRC" in u for u in d.unverified) != layout.get(
+        "enable_data_crcs", False
+    )
 
 
 # ------------------------------------------------------------------------------------------
