@@ -68,7 +68,7 @@ def test_rewritten_capture_replays_to_the_same_figures(outputs, tmp_path):
     from ops_replay.sinks.mcap_read import rewrite_capture
 
     other = tmp_path / "rewritten.mcap"
-    rewrite_capture(outputs.mcap, other)
+    rewrite_capture(outputs.mcap, other, use_statistics=True, enable_data_crcs=True)
     assert other.read_bytes() != outputs.mcap.read_bytes()
     assert main(["replay", str(other), "--quiet", "--out", str(tmp_path / "r")]) == 0
     _same_outputs(outputs.run, tmp_path / "r")
