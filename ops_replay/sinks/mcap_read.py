@@ -32,10 +32,24 @@ Damage semantics (:class:`~ops_replay.products.capture.Damage`):
   stream; ``/events`` may hold several events at one instant).
 
 ``messages_recovered`` counts the messages kept (the ``/telemetry/*/location`` display mirrors
-included). ``Damage.damaged`` is True for truncation, a missing summary or any integrity
-failure; skipped hostile messages alone do not make a capture damaged (they are in
-``skipped``). A file that is empty, not MCAP or carries no ``ops_replay`` metadata record raises
-:class:`~ops_replay.errors.CaptureError` with a one-line message naming the file.
+included).
+
+**Accounting for every message** (issue #12): the writer numbers each channel's messages
+0, 1, 2, … (the MCAP ``sequence``); the reader finds the gaps per channel, and the shortfall
+against the summary's Statistics count (a lost last chunk), as ``Damage.lost`` rows
+(channel, ``not_read``, count, time span — exact from a corrupt chunk's message index, else
+estimated at the channel's rate). Every message of a known channel the reader rejects is a
+loss too (its reason, its own times), but exact duplicates and foreign channels
+(``unknown_topic``, ``wrong_schema``). Messages outside physical or time bounds
+(:data:`T_BOUND_S` and the bounds beside it) are rejected as ``out_of_bounds``. The chunk index
+is checked against the chunks read (by time span and size: offsets shift when a chunk is cut
+out); records of unknown type (top level or inside chunks) are counted. What the file does not
+allow to check — no data-section, summary or chunk CRC, no Statistics record, no chunk index,
+a channel without sequence numbers — is listed in ``Damage.unverified``. ``Damage.damaged``
+is True for any of these, for truncation, a missing summary or any integrity failure; a
+replay of a damaged capture exits 3. A file that is empty, not MCAP or carries no
+``ops_replay`` metadata record raises :class:`~ops_replay.errors.CaptureError` with a one-line
+message naming the file.
 """
 
 from __future__ import annotations

@@ -232,7 +232,20 @@ def coast_summary(
                 "messages_recovered": 9000,
                 "skipped": {"unknown_channel": 2},
                 "notes": ["stopped at a truncated record"],
+                "unknown_records": 0,
+                "chunk_index_mismatches": 0,
             },
+            "lost": [
+                {
+                    "channel": "/sim/truth",
+                    "reason": "not_read",
+                    "count": 12,
+                    "t_first_s": 700.0,
+                    "t_last_s": 701.1,
+                }
+            ],
+            "unverified": [],
+            "not_made": [],
             "damaged": True,
         }
     return out
