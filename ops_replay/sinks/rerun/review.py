@@ -55,6 +55,17 @@ _LEGEND_X = 250.0  # the legend's labels are centred this far right of the plot 
 _AXIS_COLOR: Rgb = (150, 150, 150)
 _GRID_COLOR: Rgb = (60, 60, 60)
 _TEXT_COLOR: Rgb = BOUND_GREY
+
+
+def _log_text(rec: rr.RecordingStream, path: str, xy, labels) -> None:
+    """Static text at 2-D positions (points of radius 0 that show only their labels)."""
+    rec.log(
+        path,
+        rr.Points2D(xy, labels=labels, radii=[0.0], colors=[_TEXT_COLOR], show_labels=True),
+        static=True,
+    )
+
+
 _LINE_RADIUS_UI = 1.5
 _CORNER_W, _CORNER_H = 0.3, 0.3  # a legend's box, as a fraction of the plot
 _FREE_POINTS = 3  # a corner is free if the lines cross it for at most ~1 % of the plot width
@@ -246,27 +257,17 @@ def log_chart(
         ),
         static=True,
     )
-    rec.log(
+    _log_text(
+        rec,
         f"{root}/x_ticks",
-        rr.Points2D(
-            np.column_stack([px(xt), np.full(len(xt), PLOT_H + _X_LABEL_DY)]),
-            labels=xl,
-            radii=[0.0],
-            colors=[_TEXT_COLOR],
-            show_labels=True,
-        ),
-        static=True,
+        np.column_stack([px(xt), np.full(len(xt), PLOT_H + _X_LABEL_DY)]),
+        xl,
     )
-    rec.log(
+    _log_text(
+        rec,
         f"{root}/y_ticks",
-        rr.Points2D(
-            np.column_stack([np.full(ticks.size, -_Y_LABEL_DX), py(ticks)]),
-            labels=[_fmt(t, step) for t in ticks[:-1]] + [f"{_fmt(ticks[-1], step)} {y_unit}"],
-            radii=[0.0],
-            colors=[_TEXT_COLOR],
-            show_labels=True,
-        ),
-        static=True,
+        np.column_stack([np.full(ticks.size, -_Y_LABEL_DX), py(ticks)]),
+        [_fmt(t, step) for t in ticks[:-1]] + [f"{_fmt(ticks[-1], step)} {y_unit}"],
     )
     for k, s in enumerate(series):
         strips = _strips(px(s.x), py(s.y))
@@ -328,38 +329,10 @@ def image_axes(
         ),
         static=True,
     )
-    rec.log(
-        f"{root}/x_ticks",
-        rr.Points2D(
-            np.column_stack([xt, np.full(len(xt), h + 2.2 * d)]),
-            labels=xl,
-            radii=[0.0],
-            colors=[_TEXT_COLOR],
-            show_labels=True,
-        ),
-        static=True,
-    )
-    rec.log(
-        f"{root}/y_ticks",
-        rr.Points2D(
-            np.column_stack([np.full(len(yt), -3.5 * d), yt]),
-            labels=yl,
-            radii=[0.0],
-            colors=[_TEXT_COLOR],
-            show_labels=True,
-        ),
-        static=True,
-    )
-    rec.log(
-        f"{root}/titles",
-        rr.Points2D(
-            [[w / 2, h + 4.5 * d], [-3.5 * d, -4.0 * d]],
-            labels=[x_title, y_title],
-            radii=[0.0],
-            colors=[_TEXT_COLOR],
-            show_labels=True,
-        ),
-        static=True,
+    _log_text(rec, f"{root}/x_ticks", np.column_stack([xt, np.full(len(xt), h + 2.2 * d)]), xl)
+    _log_text(rec, f"{root}/y_ticks", np.column_stack([np.full(len(yt), -3.5 * d), yt]), yl)
+    _log_text(
+        rec, f"{root}/titles", [[w / 2, h + 4.5 * d], [-3.5 * d, -4.0 * d]], [x_title, y_title]
     )
 
 
@@ -391,16 +364,11 @@ def colour_bar(
     ticks = ticks[(ticks >= lo - 1e-9) & (ticks <= hi + 1e-9)]
     step = float(ticks[1] - ticks[0]) if ticks.size > 1 else 1.0
     y = height_px - (ticks - lo) / max(hi - lo, 1e-12) * height_px
-    rec.log(
+    _log_text(
+        rec,
         f"{root}/labels",
-        rr.Points2D(
-            np.column_stack([np.full(ticks.size, x_px + width * 3.2), y]),
-            labels=[_fmt(t, step) for t in ticks],
-            radii=[0.0],
-            colors=[_TEXT_COLOR],
-            show_labels=True,
-        ),
-        static=True,
+        np.column_stack([np.full(ticks.size, x_px + width * 3.2), y]),
+        [_fmt(t, step) for t in ticks],
     )
     pos = [[x_px + width / 2, -height_px / 7.0]] + [
         [x_px / 2, height_px * (1.45 + 0.12 * k)] for k in range(len(extra))
