@@ -126,3 +126,19 @@ def test_a_thrust_error_is_felt_with_too_little_burn_noise(tmp_path):
     # thresholds are chosen, not an authority's: they only need to fail a consistent filter.
     assert after["inside_3sigma"]["range"] < 0.9
     assert after["nees_pos_mean"] > 6.0
+
+
+def test_extrapolation_errors_are_drawn_over_the_coast_only(summary, bundled):
+    """After PS4 ignition the coasting extrapolation is hundreds of km from the powered truth:
+    the extrapolation-error views end at ignition and draw nothing after it (their visible
+    time range), so the coast's metres stay readable."""
+    from ops_replay.sinks.rerun import read as rrd_read
+
+    rrd = bundled("to_separation") / "pslv_c25_to_separation.rrd"
+    views = [
+        v for v in rrd_read.blueprint_views(rrd) if v["origin"] == "/series/extrapolation_error_m"
+    ]
+    assert len(views) == 2, views  # two-body and J2
+    for v in views:
+        assert v["view_range"] == (405.0, summary["burn"]["t_ignition_s"]), v
+        assert "to PS4 ignition" in v["name"]

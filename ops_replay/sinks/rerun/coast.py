@@ -439,12 +439,33 @@ def extrapolation_error_view(products: CoastProducts, model: str) -> rrb.View:
     (tens to hundreds of metres) need their own axes."""
     exs = [e for e in products.extrapolations if e.model == model]
     origin = paths.EXTRAPOLATION_ERRORS
+    series = [(e.t_s, e.err_m) for e in exs]
+    ignition_s = _ps4_ignition_s(products)
+    if ignition_s is None:
+        return style.time_series_view(
+            origin,
+            f"{style.MODEL_LABELS.get(model, model)} extrapolation error (m)",
+            series,
+            contents=[
+                paths.relative(origin, paths.extrapolation_error(e.chain, model)) for e in exs
+            ],
+        )
+    # With a PS4 burn, TRAJEX's coast ends at ignition: after it the coasting extrapolation
+    # is hundreds of km from the powered truth, which would flatten the coast.
     return style.time_series_view(
         origin,
-        f"{style.MODEL_LABELS.get(model, model)} extrapolation error (m)",
-        [(e.t_s, e.err_m) for e in exs],
+        f"{style.MODEL_LABELS.get(model, model)} extrapolation error over the coast, to PS4 "
+        "ignition (m)",
+        series,
+        (products.summary.coast.start_s, ignition_s),
         contents=[paths.relative(origin, paths.extrapolation_error(e.chain, model)) for e in exs],
+        only_on=FLIGHT_TIME,
     )
+
+
+def _ps4_ignition_s(products: CoastProducts) -> float | None:
+    burn = products.summary.burn
+    return None if burn is None else float(burn.t_ignition_s)
 
 
 def extrapolation_pointing_view(products: CoastProducts, station: str, model: str) -> rrb.View:

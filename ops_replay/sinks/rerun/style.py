@@ -257,6 +257,15 @@ def time_span(*t_arrays: np.ndarray) -> tuple[float, float]:
     return float(min(t.min() for t in finite)), float(max(t.max() for t in finite))
 
 
+def _clipped(series: list[Series], span_s: tuple[float, float]) -> list[Series]:
+    out = []
+    for t, v in series:
+        t = np.asarray(t, dtype=np.float64)
+        keep = (t >= span_s[0]) & (t <= span_s[1])
+        out.append((t[keep], np.asarray(v)[keep]))
+    return out
+
+
 def time_axis(span_s: tuple[float, float]) -> rrb.TimeAxis:
     """An x axis showing exactly ``span_s`` of a duration timeline (absolute seconds), whatever
     the cursor (Rerun 0.41's default shows about a minute around it)."""
@@ -285,12 +294,20 @@ def time_series_view(
     span_s: tuple[float, float] | None = None,
     contents: list[str] | None = None,
     legend: bool = True,
+    only_on: str | None = None,
 ) -> rrb.TimeSeriesView:
     """A time-series view over ``span_s`` (default: the span of ``series``) with its legend
     placed by :func:`plot_legend` (``legend=False``: hidden); ``series`` are the lines it draws,
-    as logged."""
+    as logged. ``only_on`` (a timeline): the data outside ``span_s`` are not drawn at all, so
+    the y axis fits what is inside (e.g. the coast part of a flight to separation)."""
     span = span_s if span_s is not None else time_span(*(t for t, _ in series))
-    extra = {} if contents is None else {"contents": contents}
+    extra: dict = {} if contents is None else {"contents": contents}
+    if only_on is not None:  # draw (and fit the y axis to) the data inside span_s only
+        b = rrb.TimeRangeBoundary
+        extra["time_ranges"] = rrb.VisibleTimeRange(
+            only_on, start=b.absolute(seconds=span[0]), end=b.absolute(seconds=span[1])
+        )
+        series = [(t, v) for t, v in _clipped(series, span)]
     return rrb.TimeSeriesView(
         origin=origin,
         name=name,
