@@ -187,3 +187,29 @@ def test_json_is_the_summary_written_whole(products, tmp_path):
     assert json.loads(path.read_text()) == products.summary.model_dump()
     assert parse_summary(MonteCarloSummary, path.read_text()) == products.summary
     assert [p.name for p in path.parent.iterdir()] == ["montecarlo.json"]  # no .tmp left
+
+
+def test_a_monte_carlo_with_a_non_finite_figure_writes_nothing(monkeypatch, tmp_path):
+    """As a run refuses a summary with NaN or inf (one line, exit 2), so does a Monte Carlo:
+    montecarlo.json and its recording are not written."""
+    from dataclasses import replace as dc_replace
+
+    from ops_replay.errors import ScenarioError
+    from ops_replay.pipeline import montecarlo as mc
+    from ops_replay.scenario import DEFAULT_SCENARIO_PATH, load_scenario
+
+    sc = load_scenario(DEFAULT_SCENARIO_PATH)
+    real = mc.run_montecarlo
+
+    def poisoned(*args, **kwargs):
+        p = real(*args, **kwargs)
+        bad = p.summary.model_dump()
+        station = next(iter(bad["filters"]))
+        name = next(iter(bad["filters"][station]))
+        bad["filters"][station][name]["nis_mean"] = float("nan")
+        return dc_replace(p, summary=type(p.summary).model_validate(bad))
+
+    monkeypatch.setattr(mc, "run_montecarlo", poisoned)
+    with pytest.raises(ScenarioError, match=r"non-finite number for filters\..*nis_mean"):
+        mc.execute(sc, tmp_path, runs=2, quiet=True)
+    assert not list(tmp_path.rglob("*.json")) and not list(tmp_path.rglob("*.rrd"))

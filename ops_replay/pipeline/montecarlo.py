@@ -15,9 +15,9 @@ import numpy as np
 
 from ..core import filters, kalman
 from ..core.navigation import chain_generator, perturbed_state
-from ..errors import OutputError
+from ..errors import OutputError, ScenarioError
 from ..products.montecarlo import ConsistencySeries, FilterConsistency, MonteCarloProducts
-from ..products.summary import MonteCarloSummary
+from ..products.summary import MonteCarloSummary, non_finite_keys
 from ..scenario import Scenario
 from . import check_expectations, run_info
 from . import flight as flight_geometry
@@ -202,6 +202,13 @@ def execute(
     )
     with progress_bar(n_steps, quiet=quiet) as advance:
         products = run_montecarlo(sc, runs, progress=advance)
+    bad = non_finite_keys(products.summary)
+    if bad:  # nothing is written: a NaN or inf would pass for a result (as in run_study)
+        more = f" (+{len(bad) - 1} more)" if len(bad) > 1 else ""
+        raise ScenarioError(
+            f"{sc.path}: the Monte Carlo gave a non-finite number for {bad[0]}{more} in "
+            "montecarlo.json; nothing was written (an input outside what the models hold?)"
+        )
     rrd_path = out_dir / f"{sc.name}_montecarlo.rrd"
     try:
         path = write_montecarlo(products, out_dir / sc.name)
