@@ -1,0 +1,64 @@
+"""Mutated scenarios through ``ops-replay validate`` in-process (see :mod:`.scenario_cases`):
+each case exits 0 or 2; on 2 exactly one stderr line ``ops-replay: <file>: …`` that names a
+file of the case, at most the capped length, no control character; never a traceback; each
+case under 20 s and 2 GB (:func:`.harness.run_bounded`)."""
+
+from __future__ import annotations
+
+import pytest
+
+from ops_replay.cli import main
+from ops_replay.errors import MAX_MESSAGE_CHARS
+
+from .conftest import OUTCOMES, SEED
+from .harness import run_bounded
+from .scenario_cases import BASES, SCENARIOS, scenario_cases
+
+N_SCENARIO_CASES = 320
+CASES = scenario_cases(SEED, N_SCENARIO_CASES)
+MAX_LINE = len("ops-replay: ") + MAX_MESSAGE_CHARS + len("… (1000000 more characters cut)")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _warm():
+    """Each base validated once here, so that the modules it imports lazily are imported
+    before the cases fork (else every child imports them again)."""
+    import contextlib
+    import io
+
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
+        for base in BASES.values():
+            assert main(["validate", str(base)]) == 0
+
+
+def _validate(path):
+    def case() -> dict:
+        import sys
+
+        code = main(["validate", str(path)])
+        return {"outcome": "exit", "code": code, "err": sys.stderr.getvalue()}
+
+    return case
+
+
+@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
+def test_mutated_scenario_validates_or_is_refused_in_one_line(case, tmp_path) -> None:
+    path = case.write(tmp_path / "case")
+    got = run_bounded(_validate(path))
+    OUTCOMES["scenario mutations (validate)"][
+        f"exit {got['code']}" if got["outcome"] == "exit" else got["outcome"]
+    ] += 1
+    assert got["outcome"] == "exit", got
+    err = got["err"]
+    assert "Traceback" not in err, err
+    assert got["code"] in (0, 2), err
+    if got["code"] == 2:
+        lines = err.splitlines()
+        assert len(lines) == 1, err
+        line = lines[0]
+        assert line.startswith("ops-replay: "), line
+        assert str(tmp_path) in line or str(SCENARIOS) in line, line  # names the file
+        assert len(line) <= MAX_LINE, len(line)
+        assert not any(ord(ch) < 32 or ord(ch) == 127 for ch in line), repr(line)
+    else:
+        assert err == "", err
