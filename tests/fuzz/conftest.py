@@ -31,3 +31,62 @@ def pytest_terminal_summary(terminalreporter) -> None:
     for family, counts in OUTCOMES.items():
         shown = ", ".join(f"{k}: {v}" for k, v in sorted(counts.items()))
         terminalreporter.write_line(f"{family}: {sum(counts.values())} ({shown})")
+
+
+SHORT_SCENARIO = HERE / "short_coast.toml"
+
+
+def capture_digest(capture) -> str:
+    """A digest of everything a capture decodes to but its damage report."""
+    import dataclasses
+    import hashlib
+
+    import numpy as np
+
+    h = hashlib.sha256()
+
+    def walk(value) -> None:
+        if isinstance(value, np.ndarray):
+            h.update(str(value.dtype).encode() + str(value.shape).encode())
+            h.update(np.ascontiguousarray(value).tobytes())
+        elif dataclasses.is_dataclass(value) and not isinstance(value, type):
+            for f in dataclasses.fields(value):
+                if f.name != "damage":
+                    h.update(f.name.encode())
+                    walk(getattr(value, f.name))
+        elif isinstance(value, dict):
+            for k in sorted(value, key=str):
+                h.update(repr(k).encode())
+                walk(value[k])
+        elif isinstance(value, list | tuple):
+            h.update(f"[{len(value)}".encode())
+            for v in value:
+                walk(v)
+        else:
+            h.update(repr(value).encode())
+
+    walk(capture)
+    return h.hexdigest()
+
+
+@pytest.fixture(scope="session")
+def fuzz_base(tmp_path_factory):
+    """One fresh capture of :data:`SHORT_SCENARIO` (``capture`` in-process), re-chunked at
+    16 KiB (about 30 chunks) with the project writer's layout; undamaged; and its digest."""
+    import contextlib
+    import io
+
+    from ops_replay.cli import main
+    from ops_replay.sinks.mcap_read import read_capture
+
+    from ..capture.damage import rewrite
+
+    folder = tmp_path_factory.mktemp("fuzz_base")
+    fresh = folder / "fresh.mcap"
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main(["capture", str(SHORT_SCENARIO), "--quiet", "--out", str(fresh)]) == 0
+    base = rewrite(fresh, folder / "base.mcap", lambda _topic, m: (m.log_time, m.data),
+                   chunk_size=16 * 1024)
+    capture = read_capture(base)
+    assert not capture.damage.damaged, capture.damage
+    return base, capture_digest(capture)

@@ -29,14 +29,9 @@ def _vm_size() -> int:
     return 0
 
 
-def run_bounded(case: Callable[[], dict], *, time_bound_s: float = TIME_BOUND_S) -> dict:
-    """``case()`` in a forked child; returns its dict plus ``seconds``, or ``{"outcome":
-    "timeout"}``, ``{"outcome": "memory"}`` (MemoryError under the limit) or ``{"outcome":
-    "exception", "traceback": ...}``. stdout and stderr of the child are ``io.StringIO``s that
-    the case reads as ``sys.stdout`` / ``sys.stderr``."""
+def _start(case: Callable[[], dict], limit: int) -> tuple[int, int]:
+    """Fork a child that runs ``case`` under the address-space ``limit``; (pid, read fd)."""
     read_fd, write_fd = os.pipe()
-    limit = _vm_size() + MEMORY_BOUND
-    start = time.monotonic()
     pid = os.fork()
     if pid == 0:  # the child: never returns
         os.close(read_fd)
@@ -58,26 +53,51 @@ def run_bounded(case: Callable[[], dict], *, time_bound_s: float = TIME_BOUND_S)
         finally:
             os._exit(code)
     os.close(write_fd)
-    chunks: list[bytes] = []
-    deadline = start + time_bound_s
-    with os.fdopen(read_fd, "rb", buffering=0) as stream:
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0:
+    return pid, read_fd
+
+
+def run_many(
+    cases: list[Callable[[], dict]], *, workers: int = 2, time_bound_s: float = TIME_BOUND_S
+) -> list[dict]:
+    """Each of ``cases`` in its own forked child, ``workers`` at a time; each result is the
+    case's dict plus ``seconds``, or ``{"outcome": "timeout"}`` (killed after
+    ``time_bound_s``), ``{"outcome": "memory"}`` (MemoryError under the limit: what the process
+    maps plus :data:`MEMORY_BOUND`), ``{"outcome": "exception", "traceback": …}`` or
+    ``{"outcome": "died"}``. In the child ``sys.stdout`` / ``sys.stderr`` are ``io.StringIO``s
+    that the case may read back."""
+    limit = _vm_size() + MEMORY_BOUND
+    results: list[dict | None] = [None] * len(cases)
+    running: dict[int, tuple[int, int, float, list[bytes]]] = {}  # fd -> (index, pid, t0, data)
+    queue = list(enumerate(cases))
+    queue.reverse()
+    while queue or running:
+        while queue and len(running) < workers:
+            index, case = queue.pop()
+            pid, fd = _start(case, limit)
+            running[fd] = (index, pid, time.monotonic(), [])
+        now = time.monotonic()
+        wait = max(0.0, min(t0 + time_bound_s for _, _, t0, _ in running.values()) - now)
+        ready, _, _ = select.select(list(running), [], [], wait)
+        for fd in ready:
+            index, pid, t0, data = running[fd]
+            chunk = os.read(fd, 1 << 20)
+            if chunk:
+                data.append(chunk)
+                continue
+            os.close(fd)
+            del running[fd]
+            os.waitpid(pid, 0)
+            seconds = time.monotonic() - t0
+            result = json.loads(b"".join(data)) if data else {"outcome": "died"}
+            result["seconds"] = seconds
+            results[index] = result
+        now = time.monotonic()
+        for fd, (index, pid, t0, _) in list(running.items()):
+            if now - t0 > time_bound_s:
                 with contextlib.suppress(ProcessLookupError):
                     os.kill(pid, signal.SIGKILL)
                 os.waitpid(pid, 0)
-                return {"outcome": "timeout", "seconds": time.monotonic() - start}
-            ready, _, _ = select.select([stream], [], [], left)
-            if ready:
-                chunk = stream.read(1 << 20)
-                if not chunk:
-                    break
-                chunks.append(chunk)
-    _, status = os.waitpid(pid, 0)
-    seconds = time.monotonic() - start
-    if not chunks:
-        return {"outcome": "died", "status": status, "seconds": seconds}
-    result = json.loads(b"".join(chunks))
-    result["seconds"] = seconds
-    return result
+                os.close(fd)
+                del running[fd]
+                results[index] = {"outcome": "timeout", "seconds": now - t0}
+    return [r if r is not None else {"outcome": "died"} for r in results]

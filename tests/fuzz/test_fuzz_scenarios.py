@@ -1,7 +1,7 @@
 """Mutated scenarios through ``ops-replay validate`` in-process (see :mod:`.scenario_cases`):
 each case exits 0 or 2; on 2 exactly one stderr line ``ops-replay: <file>: …`` that names a
 file of the case, at most the capped length, no control character; never a traceback; each
-case under 20 s and 2 GB (:func:`.harness.run_bounded`)."""
+case under 20 s and 2 GB (:func:`.harness.run_many`, two at a time)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ from ops_replay.cli import main
 from ops_replay.errors import MAX_MESSAGE_CHARS
 
 from .conftest import OUTCOMES, SEED
-from .harness import run_bounded
+from .harness import run_many
 from .scenario_cases import BASES, SCENARIOS, scenario_cases
 
 N_SCENARIO_CASES = 320
@@ -19,8 +19,8 @@ CASES = scenario_cases(SEED, N_SCENARIO_CASES)
 MAX_LINE = len("ops-replay: ") + MAX_MESSAGE_CHARS + len("… (1000000 more characters cut)")
 
 
-@pytest.fixture(scope="module", autouse=True)
-def _warm():
+@pytest.fixture(scope="module")
+def _warm() -> None:
     """Each base validated once here, so that the modules it imports lazily are imported
     before the cases fork (else every child imports them again)."""
     import contextlib
@@ -41,13 +41,21 @@ def _validate(path):
     return case
 
 
-@pytest.mark.parametrize("case", CASES, ids=[c.id for c in CASES])
-def test_mutated_scenario_validates_or_is_refused_in_one_line(case, tmp_path) -> None:
-    path = case.write(tmp_path / "case")
-    got = run_bounded(_validate(path))
-    OUTCOMES["scenario mutations (validate)"][
-        f"exit {got['code']}" if got["outcome"] == "exit" else got["outcome"]
-    ] += 1
+@pytest.fixture(scope="module")
+def results(_warm, tmp_path_factory) -> list[tuple]:
+    folder = tmp_path_factory.mktemp("fuzz_scenarios")
+    paths = [case.write(folder / f"{i:03d}") for i, case in enumerate(CASES)]
+    got = run_many([_validate(path) for path in paths])
+    for r in got:
+        OUTCOMES["scenario mutations (validate)"][
+            f"exit {r['code']}" if r["outcome"] == "exit" else r["outcome"]
+        ] += 1
+    return list(zip(paths, got, strict=True))
+
+
+@pytest.mark.parametrize("index", range(len(CASES)), ids=[c.id for c in CASES])
+def test_mutated_scenario_validates_or_is_refused_in_one_line(index, results) -> None:
+    path, got = results[index]
     assert got["outcome"] == "exit", got
     err = got["err"]
     assert "Traceback" not in err, err
@@ -57,7 +65,7 @@ def test_mutated_scenario_validates_or_is_refused_in_one_line(case, tmp_path) ->
         assert len(lines) == 1, err
         line = lines[0]
         assert line.startswith("ops-replay: "), line
-        assert str(tmp_path) in line or str(SCENARIOS) in line, line  # names the file
+        assert str(path.parent) in line or str(SCENARIOS) in line, line  # names the file
         assert len(line) <= MAX_LINE, len(line)
         assert not any(ord(ch) < 32 or ord(ch) == 127 for ch in line), repr(line)
     else:
