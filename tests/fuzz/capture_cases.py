@@ -86,9 +86,7 @@ class CaptureCase:
         elif k == "swap_chunks":
             (i_off, i_len), (j_off, j_len) = chunks[a[0]], chunks[a[1]]
             ci, cj = bytes(data[i_off : i_off + i_len]), bytes(data[j_off : j_off + j_len])
-            data = (
-                data[:i_off] + cj + data[i_off + i_len : j_off] + ci + data[j_off + j_len :]
-            )
+            data = data[:i_off] + cj + data[i_off + i_len : j_off] + ci + data[j_off + j_len :]
             if a[2]:
                 data = fix_data_crc(data)
         elif k.startswith("crafted"):
@@ -195,7 +193,5 @@ def capture_cases(base: Path, seed: int, n: int) -> list[CaptureCase]:
 
 
 def _show(args: tuple) -> str:
-    text = "-".join(
-        (f"{a[:4].hex()}+{len(a)}B" if isinstance(a, bytes) else str(a)) for a in args
-    )
+    text = "-".join((f"{a[:4].hex()}+{len(a)}B" if isinstance(a, bytes) else str(a)) for a in args)
     return text[:48]

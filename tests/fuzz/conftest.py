@@ -1,7 +1,11 @@
 """The fuzz suite (issue #12 item 5): every test here is marked ``fuzz``; ``.ci/run`` runs it as
 its own stage (``python -m pytest tests/fuzz -m fuzz``) and its other test stages skip it. The
 seed is ``OPS_REPLAY_FUZZ_SEED`` (default :data:`DEFAULT_SEED`); the case lists are a function
-of it. The outcome counts are printed at the end of the session."""
+of it. The outcome counts are printed at the end of the session.
+
+The regression cases of issue #12 are not repeated here: each is a named test in
+``tests/test_scenario_hostile.py`` (scenarios, replay options), ``tests/capture/test_losses.py``
+and ``tests/capture/test_replay_losses.py`` (captures) and ``tests/test_atomic_outputs.py``."""
 
 from __future__ import annotations
 
@@ -85,8 +89,9 @@ def fuzz_base(tmp_path_factory):
     fresh = folder / "fresh.mcap"
     with contextlib.redirect_stdout(io.StringIO()):
         assert main(["capture", str(SHORT_SCENARIO), "--quiet", "--out", str(fresh)]) == 0
-    base = rewrite(fresh, folder / "base.mcap", lambda _topic, m: (m.log_time, m.data),
-                   chunk_size=16 * 1024)
+    base = rewrite(
+        fresh, folder / "base.mcap", lambda _topic, m: (m.log_time, m.data), chunk_size=16 * 1024
+    )
     capture = read_capture(base)
     assert not capture.damage.damaged, capture.damage
     return base, capture_digest(capture)

@@ -219,5 +219,7 @@ def scenario_cases(seed: int, n: int) -> list[ScenarioCase]:
             value = DELETE
         shown = "del" if value is DELETE else repr(value)[:24]
         where = ".".join(map(str, path))
-        cases.append(ScenarioCase(f"{len(cases):03d}-{base}-{kind}-{where}={shown}", base, kind, path, value))
+        cases.append(
+            ScenarioCase(f"{len(cases):03d}-{base}-{kind}-{where}={shown}", base, kind, path, value)
+        )
     return cases
