@@ -833,10 +833,21 @@ def pointing_selection_summary(tp: TrackingProducts) -> dict:
         out.setdefault(p.station, {})[p.chain] = {
             "sources_s": used,
             "switches": int(np.count_nonzero(p.source[1:] != p.source[:-1])),
-            "err_max_mrad": float(p.err_rad.max() * 1e3),
-            "err_rms_mrad": float(np.sqrt(np.mean(p.err_rad**2)) * 1e3),
+            **_pointing_error_stats(p.err_rad),
         }
     return out
+
+
+def _pointing_error_stats(err_rad: np.ndarray) -> dict:
+    """Max and RMS pointing error (mrad) over the samples that have a truth to compare with;
+    ``None`` when none has (a capture without truth, or that lost it): not NaN."""
+    ok = err_rad[np.isfinite(err_rad)]
+    if ok.size == 0:
+        return {"err_max_mrad": None, "err_rms_mrad": None}
+    return {
+        "err_max_mrad": float(ok.max() * 1e3),
+        "err_rms_mrad": float(np.sqrt(np.mean(ok**2)) * 1e3),
+    }
 
 
 def within_10m_note(sc: Scenario, tp: TrackingProducts, stats: dict) -> dict:

@@ -225,8 +225,14 @@ class ChainPointing(SummaryModel):
 
     sources_s: dict[str, float] = Field(description="seconds pointed from each source")
     switches: int = Field(description="number of source switches")
-    err_max_mrad: float = Field(description="largest pointing error against the truth, mrad")
-    err_rms_mrad: float = Field(description="RMS pointing error against the truth, mrad")
+    err_max_mrad: float | None = Field(
+        description="largest pointing error against the truth, mrad, over the samples with a "
+        "truth; null without one"
+    )
+    err_rms_mrad: float | None = Field(
+        description="RMS pointing error against the truth, mrad, over the samples with a "
+        "truth; null without one"
+    )
 
 
 class Within10m(SummaryModel):
