@@ -160,10 +160,14 @@ def test_ctrl_c_leaves_a_complete_live_recording(outputs, tmp_path):
         text=True,
     )
     live = tmp_path / "pslv_c25_coast_live.rrd"
+    # The replay's own outputs come first, then the paced stream; the live recording has no
+    # name while it streams (atomic outputs) and is put in place, complete, at the interrupt.
+    summary = tmp_path / "pslv_c25_coast" / "summary.json"
     deadline = time.monotonic() + 120
-    while not live.exists() and time.monotonic() < deadline:
+    while not summary.exists() and time.monotonic() < deadline:
         time.sleep(0.2)
     time.sleep(2.0)  # a couple of seconds of flight streamed
+    assert proc.poll() is None and not live.exists()
     proc.send_signal(signal.SIGINT)
     _out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
