@@ -79,8 +79,6 @@ EMPTY_QUERY = "- /**"
 """A view-contents query that includes nothing."""
 
 LOAD_TIMEOUT_S = 60.0
-SETTLE_S = 0.0
-"""After the viewer holds a new blueprint, before the screenshots (reading it back is enough)."""
 APPLY_TIMEOUT_S = 5.0
 SETTLE_PAINTS = 6
 WINDOW_SIZE = "1600x900"
@@ -519,8 +517,7 @@ def _apply(session: _Session, store_id: str, bp: dict, landed: Callable[[dict], 
         deadline = time.monotonic() + APPLY_TIMEOUT_S
         while time.monotonic() < deadline:
             if landed(session.client.get_blueprint(store_id=store_id).blueprint):
-                time.sleep(SETTLE_S)
-                return
+                return  # read back: the next paint has it
             session.alive()
             time.sleep(0.02)
     raise ViewerError(
