@@ -43,7 +43,7 @@ from xml.sax.saxutils import escape, quoteattr
 import numpy as np
 
 from ..core.time_systems import TIME_SYSTEMS, TimeSystemError, calendar_ns_in, utc_ns_from
-from .common import ccsds_error, format_epoch, parse_epoch, read_message, shown
+from .common import MAX_MESSAGE_BYTES, ccsds_error, format_epoch, parse_epoch, read_message, shown
 
 __all__ = [
     "COVARIANCE_KEYS",
@@ -1003,9 +1003,9 @@ def _out_of_place(v: _Values, tok: _Token, where: str, expected: str) -> Excepti
     return v.error(tok, None, f"unexpected line {shown(got)} in {where} (expected {expected})")
 
 
-def read_oem(path: str | Path) -> Oem:
+def read_oem(path: str | Path, max_bytes: int = MAX_MESSAGE_BYTES) -> Oem:
     """The OEM file at ``path`` (bounded reading: :func:`~.common.read_message`)."""
-    return parse_oem(read_message(path), path)
+    return parse_oem(read_message(path, max_bytes), path)
 
 
 # --------------------------------------------------------------------------------------------
@@ -1273,9 +1273,9 @@ def _build_opm(v, path, encoding, version, values, comments, maneuvers, man_comm
     )
 
 
-def read_opm(path: str | Path) -> Opm:
+def read_opm(path: str | Path, max_bytes: int = MAX_MESSAGE_BYTES) -> Opm:
     """The OPM file at ``path`` (bounded reading: :func:`~.common.read_message`)."""
-    return parse_opm(read_message(path), path)
+    return parse_opm(read_message(path, max_bytes), path)
 
 
 # --------------------------------------------------------------------------------------------
