@@ -24,9 +24,16 @@ from __future__ import annotations
 import numpy as np
 
 from .frames import rot1, rot2, rot3
-from .timescales import ARCSEC_RAD, mean_obliquity_rad, nutation_rad
+from .time_systems import calendar_ns_in
+from .timescales import (
+    ARCSEC_RAD,
+    equation_of_equinoxes_rad,
+    julian_centuries_j2000,
+    mean_obliquity_rad,
+    nutation_rad,
+)
 
-__all__ = ["gcrs_from_tod_matrix", "precession_angles_rad"]
+__all__ = ["eme2000_from_liftoff_matrix", "gcrs_from_tod_matrix", "precession_angles_rad"]
 
 
 def precession_angles_rad(tt_centuries: float) -> tuple[float, float, float]:
@@ -48,3 +55,23 @@ def gcrs_from_tod_matrix(tt_centuries: float, equinox_offset_rad: float = 0.0) -
     p = rot3(zeta) @ rot2(-theta) @ rot3(z)
     n = rot1(-eps_bar) @ rot3(dpsi) @ rot1(eps_bar + deps)
     return p @ n @ rot3(-equinox_offset_rad)
+
+
+def eme2000_from_liftoff_matrix(liftoff_utc_ns: int, sidereal_angle: str = "gmst") -> np.ndarray:
+    """M with r_EME2000 = M r_liftoff_ECI (3×3, constant over a flight: the lift-off frame is
+    fixed at lift-off), for a lift-off frame built on ``sidereal_angle`` ("gmst": x axis the
+    equation of the equinoxes east of the true equinox; "gast": true of date).
+
+    :func:`gcrs_from_tod_matrix` at T = Julian centuries of TT from J2000.0 at lift-off (TT
+    from UTC by the leap-second table, :mod:`ops_replay.core.time_systems`). The IAU-76/80
+    reduction ends on the FK5 mean equator and equinox of J2000 — EME2000 — since the frame
+    bias to the GCRS (≈ 23 mas) is not applied; what remains is the truncated nutation
+    (Meeus' four terms: ≤ 0.5″ in Δψ, 0.1″ in Δε, ≈ 2.4e-6 rad; ≤ 16 m at the 6,600 km of the
+    coast, ≤ 72 m at the 30,000 km apogee) and the missing celestial-pole offsets (≤ 0.1 mas).
+    """
+    if sidereal_angle not in ("gmst", "gast"):
+        raise ValueError(f"sidereal angle kind must be 'gmst' or 'gast', got {sidereal_angle!r}")
+    tt_ns = int(calendar_ns_in([int(liftoff_utc_ns)], "TT")[0])
+    t = julian_centuries_j2000(tt_ns)
+    e = equation_of_equinoxes_rad(int(liftoff_utc_ns)) if sidereal_angle == "gmst" else 0.0
+    return gcrs_from_tod_matrix(t, e)

@@ -30,8 +30,11 @@ def study_of(sc: Any) -> studies.Study:
     return study
 
 
-def run_info(sc: Any, liftoff_utc_ns: int) -> RunInfo:
-    """The identity of one run of ``sc`` (its name, hash, seed, study), at its epoch."""
+def run_info(sc: Any, liftoff_utc_ns: int, theta0_rad: float | None = None) -> RunInfo:
+    """The identity of one run of ``sc`` (its name, hash, seed, study), at its epoch; with the
+    lift-off frame's sidereal angle kind, θ₀, Earth rate and GM where the scenario has them."""
+    epoch = getattr(sc, "epoch", None)
+    constants = getattr(sc, "constants", None)
     return RunInfo(
         scenario_name=sc.name,
         scenario_hash=sc.sha256,
@@ -39,6 +42,10 @@ def run_info(sc: Any, liftoff_utc_ns: int) -> RunInfo:
         liftoff_utc_ns=int(liftoff_utc_ns),
         description=sc.description,
         study=sc.study,
+        sidereal_angle=getattr(epoch, "sidereal_angle", "gmst"),
+        theta0_rad=None if theta0_rad is None else float(theta0_rad),
+        earth_rate_rad_s=getattr(constants, "earth_rate_rad_s", None),
+        mu_m3_s2=getattr(constants, "mu_m3_s2", None),
     )
 
 

@@ -23,7 +23,7 @@ each a pure function of what came before:
 from __future__ import annotations
 
 import math
-from dataclasses import asdict
+from dataclasses import asdict, replace
 
 import numpy as np
 
@@ -524,8 +524,8 @@ def process_capture(
         summary["within_10m"] = within_10m_note(sc, tracking, filter_stats)
         events = sorted([*events, *tracking_events(tracking)], key=lambda ev: (ev.t_s, ev.name))
     tick("tracking")
-    info = run_info(sc, fr.liftoff_utc_ns)
-    return CoastProducts(
+    info = run_info(sc, fr.liftoff_utc_ns, fr.theta0_rad)
+    products = CoastProducts(
         tracking=tracking,
         info=info,
         truth=geometry_traj,
@@ -537,6 +537,11 @@ def process_capture(
         events=events,
         summary=CoastSummary.model_validate(summary),
     )
+    # the names of the CCSDS orbit files the tables sink will write (a data interface)
+    from ..sinks.ccsds_orbits import orbit_product_names
+
+    names = orbit_product_names(products)
+    return replace(products, summary=products.summary.replaced(orbit_products=names))
 
 
 def n_progress_steps(sc: Scenario) -> int:

@@ -311,6 +311,78 @@ def _ecef_state_and_cov(fp, rp: RadarPass, fr, geom=None):
     return r_ecef, v_ecef, p_pos, p_vel
 
 
+def _polar_state_jacobian(x: np.ndarray) -> np.ndarray:
+    """∂(ρ_enu, v_enu)/∂(R, Az, El, Ṙ, Ȧz, Ėl) (..., 6, 6) of the polar filter's map
+    ρ = enu(R, Az, El), v = J(R, Az, El) (Ṙ, Ȧz, Ėl) (J: radar.jacobian_enu_wrt_aer): J twice on
+    the diagonal and, below it, ∂(J ṡ)/∂s — the derivatives of J's columns, weighted by the
+    rates (what the position-only ``p_vel = J P Jᵀ`` of :func:`_ecef_state_and_cov` leaves out)."""
+    r, az, el = x[..., 0], x[..., 3], x[..., 6]
+    dr, daz, d_el = x[..., 1], x[..., 4], x[..., 7]
+    sa, ca, se, ce = np.sin(az), np.cos(az), np.sin(el), np.cos(el)
+    z = np.zeros_like(r)
+
+    def vec(a, b, c):
+        return np.stack([a, b, c], axis=-1)
+
+    dv_dr = daz[..., None] * vec(ce * ca, -ce * sa, z) + d_el[..., None] * vec(
+        -se * sa, -se * ca, ce
+    )
+    dv_daz = (
+        dr[..., None] * vec(ce * ca, -ce * sa, z)
+        + daz[..., None] * vec(-r * ce * sa, -r * ce * ca, z)
+        + d_el[..., None] * vec(-r * se * ca, r * se * sa, z)
+    )
+    dv_del = (
+        dr[..., None] * vec(-se * sa, -se * ca, ce)
+        + daz[..., None] * vec(-r * se * ca, r * se * sa, z)
+        + d_el[..., None] * vec(-r * ce * sa, -r * ce * ca, -r * se)
+    )
+    j = radar.jacobian_enu_wrt_aer(r, az, el)
+    out = np.zeros((*r.shape, 6, 6))
+    out[..., :3, :3] = j
+    out[..., 3:, 3:] = j
+    out[..., 3:, :3] = np.stack([dv_dr, dv_daz, dv_del], axis=-1)
+    return out
+
+
+def ecef_state_covariance(fp, rp: RadarPass, fr) -> np.ndarray:
+    """The 6×6 covariance (R, M, 6, 6) of (r_ecef, v_ecef) — ECEF position and Earth-relative
+    velocity, the estimate's own state — from the filter's posterior, P = T P_filter Tᵀ with T
+    the Jacobian of the filter's state → ECEF map:
+
+    - lkf_ca (ENU position/velocity about the radar): T = diag(Mᵀ, Mᵀ), M = ENU←ECEF;
+    - lkf_polar (R, Az, El and rates): T = diag(Mᵀ, Mᵀ) · :func:`_polar_state_jacobian`;
+    - ekf (lift-off ECI position, inertial velocity): r = R r_eci, v = R v_eci − ω × R r_eci
+      (frames.ecef_from_eci_state), T = [[R, 0], [−[ω×] R, R]], R = R3(θ₀ + ω t).
+
+    The ENU filters' velocity is taken as Earth-relative in ECEF, as ``v_ecef_m_s`` is (a
+    ship's own velocity and the ENU frame's motion with it are not removed)."""
+    m = frames.enu_from_ecef_matrix(rp.lat_rad, rp.lon_rad)  # (M, 3, 3)
+    x, p = fp.x_post, fp.P_post
+    if fp.frame == "eci":
+        rot = frames.rot3(fr.theta0_rad + fr.earth.omega_rad_s * np.asarray(rp.t_s, float))
+        w = fr.earth.omega_rad_s
+        wx = np.array([[0.0, -w, 0.0], [w, 0.0, 0.0], [0.0, 0.0, 0.0]])
+        t = np.zeros((len(rp.t_s), 6, 6))
+        t[:, :3, :3] = rot
+        t[:, 3:, 3:] = rot
+        t[:, 3:, :3] = -wx @ rot
+        p6 = p[..., :6, :6]
+    else:
+        mt = np.swapaxes(m, -1, -2)
+        rot = np.zeros((len(rp.t_s), 6, 6))
+        rot[:, :3, :3] = mt
+        rot[:, 3:, 3:] = mt
+        if fp.frame == "enu":
+            t, p6 = rot, p[..., :6, :6]
+        else:  # polar
+            idx = np.array([0, 3, 6, 1, 4, 7])
+            t = rot @ _polar_state_jacobian(x)
+            p6 = p[..., idx[:, None], idx[None, :]]
+    cov = t @ p6 @ np.swapaxes(t, -1, -2)
+    return 0.5 * (cov + np.swapaxes(cov, -1, -2))
+
+
 def estimate_errors(
     name: str, fp, rp: RadarPass, fr, truth: Trajectory | None, geom=None
 ) -> dict[str, np.ndarray]:
@@ -737,6 +809,7 @@ def _filter_task(task):
         residual=fp.y[0],
         pos_cov_enu_m2=err["p_pos_enu"][0],
         dof_state=int(fp.x_post.shape[-1]),
+        cov_ecef=ecef_state_covariance(fp, rp, fr)[0],
     )
     return est, pooled_statistics(sc, rp, fp, err, cpa), fp.rejected[0]
 

@@ -44,6 +44,13 @@ class RunInfo:
     liftoff_utc_ns: int  # lift-off instant, ns since 1970-01-01T00:00:00Z (UTC)
     study: str  # the scenario's study (a name in ops_replay.studies)
     description: str = ""
+    # The lift-off ECI frame (pslv_coast; see ops_replay.core.frames): ECEF = R3(θ₀ + ω t) ECI,
+    # θ₀ the sidereal angle ``sidereal_angle`` ("gmst" | "gast") at lift-off. None: not known
+    # (a study without that frame); the orbit products (sinks.ccsds_orbits) need them.
+    sidereal_angle: str = "gmst"
+    theta0_rad: float | None = None
+    earth_rate_rad_s: float | None = None
+    mu_m3_s2: float | None = None  # the scenario's GM (OPM Keplerian elements)
 
 
 @dataclass(frozen=True)

@@ -52,6 +52,10 @@ class Estimate:
     residual: np.ndarray  # (M, 3) innovation in the filter's measurement space
     pos_cov_enu_m2: np.ndarray  # (M, 3, 3) position covariance in the radar's ENU frame
     dof_state: int  # number of states entering ``nees``
+    # (M, 6, 6) covariance of (r_ecef_m, v_ecef_m_s) — ECEF position and Earth-relative
+    # velocity — from the filter's own posterior through the Jacobian of its state → ECEF
+    # transform (pipeline.tracking.ecef_state_covariance); None where not computed.
+    cov_ecef: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

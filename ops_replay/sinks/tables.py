@@ -337,5 +337,12 @@ def write_frames(frames: dict, products, out_dir: Path) -> dict[str, Path]:
 
 
 def write_tables(p: CoastProducts, out_dir: Path) -> dict[str, Path]:
-    """The coast study's tables and summary.json (see :func:`write_frames`)."""
-    return write_frames(FRAMES, p, out_dir)
+    """The coast study's tables and summary.json (see :func:`write_frames`), and its CCSDS
+    orbit products (:mod:`.ccsds_orbits`: ``oem/*.oem``, ``opm/*.opm``, listed in the summary's
+    ``orbit_products``)."""
+    from .ccsds_orbits import write_orbit_products
+
+    written = write_frames(FRAMES, p, out_dir)
+    for kind, path in write_orbit_products(p, out_dir).items():
+        written[f"orbit:{kind}"] = Path(path)
+    return written

@@ -349,5 +349,11 @@ class CoastSummary(SummaryModel):
     within_10m: dict[str, Within10m] | None = Field(
         default=None, description="the 10 m position question per station (with [tracking])"
     )
+    orbit_products: dict[str, str] | None = Field(
+        default=None,
+        description="the CCSDS orbit files the run writes, by kind (truth, <station>_<filter>, "
+        "ps4_ignition, ps4_cutoff, separation): paths relative to outputs.tables (OEM: oem/*.oem,"
+        " OPM: opm/*.opm; README 'Orbit products')",
+    )
     outputs: RunOutputs | None = Field(default=None, description="where the run wrote its files")
     replay: ReplaySummary | None = Field(default=None, description="ops-replay replay only")
