@@ -337,6 +337,13 @@ def _estimate(
     scale = (50.0, 50.0, 50.0) if name == "lkf_ca" else (10.0, 1e-3, 1e-3)
     residual = rng.normal(size=(m, 3)) * np.array(scale)
     residual[0] = np.nan
+    # the (r_ecef, v_ecef) covariance: the ENU position block in ECEF, a velocity block and
+    # small correlations (symmetric positive definite by construction: G Gᵀ + diag)
+    pos_ecef = np.einsum("nji,njk,nkl->nil", enu, cov, enu)
+    g = rng.normal(size=(m, 6, 6)) * 0.1
+    cov6 = np.einsum("nij,nkj->nik", g, g)
+    cov6[:, :3, :3] += pos_ecef
+    cov6[:, 3:, 3:] += np.eye(3) * (2.0 + k) ** 2
     return Estimate(
         station=st.id,
         filter=name,
@@ -359,6 +366,7 @@ def _estimate(
         residual=residual,
         pos_cov_enu_m2=cov,
         dof_state=dof,
+        cov_ecef=cov6,
     )
 
 
@@ -495,6 +503,11 @@ def make_coast_products(
         liftoff_utc_ns=LIFTOFF_UTC_NS,
         study="pslv_coast",
         description="synthetic coast products for sink tests",
+        # the factory's ECI frame is ECEF at lift-off (θ₀ = 0), rotating at ω_E
+        sidereal_angle="gmst",
+        theta0_rad=0.0,
+        earth_rate_rad_s=OMEGA_E_RAD_S,
+        mu_m3_s2=GM_M3_S2,
     )
     # a typed summary as the coast pipeline makes one (its figures are a sample's, not these
     # products': the sinks under test read only ``primary_filter`` and write the rest)

@@ -12,7 +12,9 @@ ephemeris allows (shifted inward at its ends).
 - Hermite (Burden & Faires §3.4, Theorem 3.9): the polynomial of degree 2n − 1 matching the
   positions and their derivatives (the velocities) at the n nodes,
   H(t) = Σⱼ [1 − 2 (t − tⱼ) Lⱼ′(tⱼ)] Lⱼ(t)² yⱼ + Σⱼ (t − tⱼ) Lⱼ(t)² y′ⱼ; the velocity is H′(t)
-  (as Orekit's Hermite interpolator gives it from positions and velocities).
+  (as Orekit's Hermite interpolator gives it from positions and velocities). H′ carries the
+  rounding of the positions (an OEM prints them to 1 µm) divided by the node spacing: ≈ 1e-5
+  m/s at 0.1 s; Lagrange velocities come from the velocities themselves.
 
 Times are float seconds from a reference (callers subtract it: 1e5 s spans keep 1e-11 s).
 """
@@ -61,7 +63,9 @@ def lagrange(t_nodes: np.ndarray, y_nodes: np.ndarray, t: np.ndarray, n: int) ->
     s = window_starts(t_nodes, t, n)
     idx = s[:, None] + np.arange(n)
     big_l, _, _ = _basis(t_nodes[idx], t)
-    return np.einsum("qj,qjk->qk", big_l, np.asarray(y_nodes, float)[idx])
+    y = np.asarray(y_nodes, float)[idx]
+    y0 = y[:, :1]  # about the window's first node: no cancellation of 7e6 m values
+    return y0[:, 0] + np.einsum("qj,qjk->qk", big_l, y - y0)
 
 
 def hermite(
@@ -80,6 +84,7 @@ def hermite(
     b = dx * big_l**2
     db = big_l**2 + dx * 2.0 * big_l * dl
     y, dy = np.asarray(y_nodes, float)[idx], np.asarray(dy_nodes, float)[idx]
-    value = np.einsum("qj,qjk->qk", a, y) + np.einsum("qj,qjk->qk", b, dy)
-    deriv = np.einsum("qj,qjk->qk", da, y) + np.einsum("qj,qjk->qk", db, dy)
+    y0 = y[:, :1]  # about the window's first node (Σ Aⱼ = 1, Σ Aⱼ′ = 0)
+    value = y0[:, 0] + np.einsum("qj,qjk->qk", a, y - y0) + np.einsum("qj,qjk->qk", b, dy)
+    deriv = np.einsum("qj,qjk->qk", da, y - y0) + np.einsum("qj,qjk->qk", db, dy)
     return value, deriv

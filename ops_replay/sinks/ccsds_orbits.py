@@ -59,7 +59,7 @@ __all__ = [
 ]
 
 ORIGINATOR = "ops-replay"
-VEHICLE = {"pslv_coast": "PSLV-C25 PS4"}  # OBJECT_NAME by study (OBJECT_ID: the scenario)
+OBJECT_NAME = "PSLV-C25 PS4"  # the coast study's vehicle (OBJECT_ID: the scenario's name)
 NS = 1_000_000_000
 TRUTH_INTERPOLATION = ("HERMITE", 3)  # 4 nodes at 0.1 s: exact to < 1e-9 m on a coast
 ESTIMATE_INTERPOLATION = ("HERMITE", 1)  # 2 nodes: no high-degree fit through filter noise
@@ -209,7 +209,7 @@ def _segment(info: RunInfo, t_utc, r, v, interp, covs, data_comments) -> OemSegm
     return OemSegment(
         metadata={},
         comments=[],
-        object_name=VEHICLE.get(info.study, "UNKNOWN"),
+        object_name=OBJECT_NAME,
         object_id=info.scenario_name,
         center_name="EARTH",
         ref_frame="EME2000",
@@ -325,7 +325,7 @@ def event_opm(p: CoastProducts, kind: str, t_event_s: float) -> Opm:
         header=_header(info, kind),
         metadata={},
         comments=_comments(info, f"the truth's state at {when}"),
-        object_name=VEHICLE.get(info.study, "UNKNOWN"),
+        object_name=OBJECT_NAME,
         object_id=info.scenario_name,
         center_name="EARTH",
         ref_frame="EME2000",
