@@ -43,7 +43,7 @@ from xml.sax.saxutils import escape, quoteattr
 import numpy as np
 
 from ..core.time_systems import TIME_SYSTEMS, TimeSystemError, calendar_ns_in, utc_ns_from
-from .common import MAX_MESSAGE_BYTES, ccsds_error, format_epoch, parse_epoch, read_message, shown
+from .common import MAX_MESSAGE_BYTES, ccsds_error, parse_epoch, read_message, shown
 
 __all__ = [
     "COVARIANCE_KEYS",
@@ -1299,7 +1299,7 @@ def _sci(x: float) -> str:
 
 
 def _epoch(utc_ns: int, system: str) -> str:
-    return format_epoch(int(calendar_ns_in([int(utc_ns)], system)[0]), 9)
+    return _epochs([int(utc_ns)], system)[0]
 
 
 def _km(x_m: float) -> str:
@@ -1337,16 +1337,55 @@ def _header_items(header: dict[str, str]) -> list[tuple[str, str]]:
     return [(k, header[k]) for k in _HEADER_KEYS if k in header]
 
 
-def _state_fields(s: OemSegment, i: int) -> list[str]:
-    out = [_epoch(s.epoch_utc_ns[i], s.time_system)]
-    out += [_km(x) for x in s.r_m[i]] + [_km_s(x) for x in s.v_m_s[i]]
-    if s.a_m_s2 is not None and np.isfinite(s.a_m_s2[i]).all():
-        out += [_km_s(x) for x in s.a_m_s2[i]]
-    return out
+def _epochs(utc_ns, system: str) -> list[str]:
+    """UTC calendar ns → epoch strings in ``system`` with 9 fraction digits (vectorised)."""
+    cal = calendar_ns_in(np.asarray(utc_ns, np.int64), system)
+    return np.datetime_as_string(cal.astype("datetime64[ns]"), unit="ns").tolist()
+
+
+def _decimals(values: np.ndarray, decimals: int) -> int:
+    """``decimals``, fewer where the largest value would need more than 16 digits (§7.5.6)."""
+    if not np.isfinite(values).all():
+        raise ValueError("a non-finite value cannot be written in a CCSDS message")
+    big = float(np.abs(values).max(initial=0.0))
+    whole = len(str(int(big))) if big >= 1.0 else 1
+    return max(0, min(decimals, _MAX_DIGITS - whole))
+
+
+def _state_lines(s: OemSegment) -> list[str]:
+    """The ephemeris lines (epoch, km, km/s[, km/s²]), one string each."""
+    epochs = _epochs(s.epoch_utc_ns, s.time_system)
+    r, v = np.asarray(s.r_m, float) / 1e3, np.asarray(s.v_m_s, float) / 1e3
+    fmt = "%s" + f" %.{_decimals(r, 9)}f" * 3 + f" %.{_decimals(v, 12)}f" * 3
+    rows = np.hstack([r, v]).tolist()
+    if s.a_m_s2 is None:
+        return [fmt % (e, *row) for e, row in zip(epochs, rows, strict=True)]
+    a = np.asarray(s.a_m_s2, float) / 1e3
+    has = np.isfinite(a).all(axis=1)
+    fmt_a = fmt + f" %.{_decimals(a[has], 12)}f" * 3
+    acc = a.tolist()
+    return [
+        fmt_a % (e, *row, *ak) if h else fmt % (e, *row)
+        for e, row, ak, h in zip(epochs, rows, acc, has.tolist(), strict=True)
+    ]
 
 
 def _cov_terms(matrix: np.ndarray) -> list[str]:
     return [_sci(x / _KM2_TO_M2) for x in np.asarray(matrix)[_TRIL]]
+
+
+_COV_ROWS = "\n".join(" ".join(["%.15e"] * (n + 1)) for n in range(6))
+
+
+def _cov_blocks(covs: list[OemCovariance], system: str) -> list[tuple[str, str | None, list]]:
+    """(epoch string, COV_REF_FRAME, 21 km-based terms) of each covariance (vectorised)."""
+    if not covs:
+        return []
+    terms = np.array([np.asarray(c.matrix, float)[_TRIL] for c in covs]) / _KM2_TO_M2
+    if not np.isfinite(terms).all():
+        raise ValueError("a non-finite covariance term cannot be written in a CCSDS message")
+    epochs = _epochs([c.epoch_utc_ns for c in covs], system)
+    return [(e, c.ref_frame, t) for e, c, t in zip(epochs, covs, terms.tolist(), strict=True)]
 
 
 def _check_writable(oem: Oem) -> None:
@@ -1379,18 +1418,15 @@ def _oem_kvn(oem: Oem) -> str:
         out += [f"{k} = {v}" for k, v in _oem_meta_items(s)]
         out += ["META_STOP", ""]
         out += [f"COMMENT {c}" for c in s.data_comments]
-        out += [" ".join(_state_fields(s, i)) for i in range(len(s.epoch_utc_ns))]
+        out += _state_lines(s)
         if s.covariances:
             out += ["", "COVARIANCE_START"]
             out += [f"COMMENT {c}" for c in s.covariance_comments]
-            for c in s.covariances:
-                out.append(f"EPOCH = {_epoch(c.epoch_utc_ns, s.time_system)}")
-                if c.ref_frame is not None:
-                    out.append(f"COV_REF_FRAME = {c.ref_frame}")
-                terms = _cov_terms(c.matrix)
-                out += [
-                    " ".join(terms[n * (n + 1) // 2 : (n + 1) * (n + 2) // 2]) for n in range(6)
-                ]
+            for epoch, frame, terms in _cov_blocks(s.covariances, s.time_system):
+                out.append(f"EPOCH = {epoch}")
+                if frame is not None:
+                    out.append(f"COV_REF_FRAME = {frame}")
+                out.append(_COV_ROWS % tuple(terms))
             out.append("COVARIANCE_STOP")
     return "\n".join(out) + "\n"
 
@@ -1426,25 +1462,24 @@ def _oem_xml(oem: Oem) -> str:
         out += [_el(8, k, v) for k, v in _oem_meta_items(s)]
         out += ["      </metadata>", "      <data>"]
         out += [_el(8, "COMMENT", c) for c in s.data_comments]
-        for i in range(len(s.epoch_utc_ns)):
+        for line in _state_lines(s):
             out.append("        <stateVector>")
             out += [
                 _el(10, n, f, u)
-                for n, f, u in zip(names, _state_fields(s, i), _STATE_UNITS, strict=False)
+                for n, f, u in zip(names, line.split(" "), _STATE_UNITS, strict=False)
             ]
             out.append("        </stateVector>")
-        for k, c in enumerate(s.covariances):
+        blocks = _cov_blocks(s.covariances, s.time_system)
+        for k, (c, (epoch, frame, terms)) in enumerate(zip(s.covariances, blocks, strict=True)):
             out.append("        <covarianceMatrix>")
             out += [_el(10, "COMMENT", t) for t in (s.covariance_comments if k == 0 else [])]
             out += [_el(10, "COMMENT", t) for t in c.comments]
-            out.append(_el(10, "EPOCH", _epoch(c.epoch_utc_ns, s.time_system)))
-            if c.ref_frame is not None:
-                out.append(_el(10, "COV_REF_FRAME", c.ref_frame))
+            out.append(_el(10, "EPOCH", epoch))
+            if frame is not None:
+                out.append(_el(10, "COV_REF_FRAME", frame))
             out += [
-                _el(10, key, term, unit)
-                for key, term, unit in zip(
-                    COVARIANCE_KEYS, _cov_terms(c.matrix), _COV_UNITS, strict=True
-                )
+                _el(10, key, f"{term:.15e}", unit)
+                for key, term, unit in zip(COVARIANCE_KEYS, terms, _COV_UNITS, strict=True)
             ]
             out.append("        </covarianceMatrix>")
         out += ["      </data>", "    </segment>"]
