@@ -301,3 +301,24 @@ def test_eme2000_rotation_against_astropy(kind: str) -> None:
     assert float(frames.angle_between(m @ r, r_ref)) < tol
     assert np.linalg.norm(m @ r - r_ref) < tol * np.linalg.norm(r)
     assert float(frames.angle_between(m @ v, v_ref)) < tol
+
+
+def test_without_truth_and_with_lost_samples(products, tmp_path: Path) -> None:
+    """A capture without truth: no truth OEM and no OPM (their states would be an
+    extrapolation's), the estimates still; non-finite samples (lost data) are left out, never
+    written as NaN."""
+    from tests.products.samples import coast_summary
+
+    summary = type(products.summary).model_validate(coast_summary(truth=False, outputs=False))
+    e0 = products.tracking.estimates[0]
+    r = e0.r_ecef_m.copy()
+    r[3] = np.nan
+    tracking = replace(products.tracking, estimates=[replace(e0, r_ecef_m=r)])
+    p = replace(products, summary=summary, tracking=tracking)
+    names = co.orbit_product_names(p)
+    assert list(names) == [f"{e0.station}_{e0.filter}"]
+    paths = co.write_orbit_products(p, tmp_path)
+    segs = odm.read_oem(paths[f"{e0.station}_{e0.filter}"]).segments
+    epochs = np.unique(np.concatenate([s.epoch_utc_ns for s in segs]))
+    assert len(epochs) == len(e0.t_s) - 1  # the lost sample is not in the file
+    assert len(segs) >= 2  # and no segment interpolates across its gap

@@ -138,16 +138,27 @@ def orbit_product_names(p: CoastProducts) -> dict[str, str]:
     """``{kind: path relative to the tables folder}`` of the files
     :func:`write_orbit_products` writes for these products."""
     names: dict[str, str] = {}
-    if _has_truth(p):
+    truth_ok = _finite_rows(p.truth.r_eci_m, p.truth.v_eci_m_s) if _has_truth(p) else None
+    if truth_ok is not None and truth_ok.any():
         names["truth"] = "oem/truth.oem"
     for e in _estimates(p):
-        if np.isfinite(e.r_ecef_m).all(axis=1).any():
+        if _finite_rows(e.r_ecef_m, e.v_ecef_m_s).any():
             kind = f"{_safe(e.station)}_{_safe(e.filter)}"
             names[kind] = f"oem/{kind}.oem"
-    if _has_truth(p):
-        for kind in _event_times(p):
-            names[kind] = f"opm/{kind}.opm"
+    if "truth" in names:
+        for kind, t in _event_times(p).items():
+            if truth_ok[_event_sample(p, t)]:
+                names[kind] = f"opm/{kind}.opm"
     return names
+
+
+def _finite_rows(*arrays: np.ndarray) -> np.ndarray:
+    return np.logical_and.reduce([np.isfinite(a).all(axis=1) for a in arrays])
+
+
+def _event_sample(p: CoastProducts, t_event_s: float) -> int:
+    """The truth sample of an event: at it, or the first after it (a cut-off between samples)."""
+    return min(int(np.searchsorted(p.truth.t_s, t_event_s - 1e-6)), len(p.truth.t_s) - 1)
 
 
 # ------------------------------------------------------------------------------------ writing
@@ -239,11 +250,13 @@ def _split_times(p: CoastProducts) -> list[float]:
 def truth_oem(p: CoastProducts) -> Oem:
     info, tr = p.info, p.truth
     m, _, _ = _frame(info)
-    r, v = tr.r_eci_m @ m.T, tr.v_eci_m_s @ m.T
-    t_utc = _utc(info, tr.t_s)
+    ok = _finite_rows(tr.r_eci_m, tr.v_eci_m_s)
+    t_s = tr.t_s[ok]
+    r, v = tr.r_eci_m[ok] @ m.T, tr.v_eci_m_s[ok] @ m.T
+    t_utc = _utc(info, t_s)
     segs = []
-    for idx in _split(tr.t_s, _split_times(p) if p.summary.burn is not None else []):
-        note = [f"truth ({tr.model}), flight time {tr.t_s[idx[0]]:.3f} .. {tr.t_s[idx[-1]]:.3f} s"]
+    for idx in _split(t_s, _split_times(p) if p.summary.burn is not None else []):
+        note = [f"truth ({tr.model}), flight time {t_s[idx[0]]:.3f} .. {t_s[idx[-1]]:.3f} s"]
         segs.append(_segment(info, t_utc[idx], r[idx], v[idx], TRUTH_INTERPOLATION, [], note))
     return Oem("truth", "KVN", "3.0", _header(info, "truth"), _comments(info, "the truth"), segs)
 
@@ -263,7 +276,7 @@ def eci_state_covariance(cov_ecef: np.ndarray, t_s: np.ndarray, theta0: float, o
 def estimate_oem(p: CoastProducts, e) -> Oem | None:
     info = p.info
     m, theta0, omega = _frame(info)
-    ok = np.isfinite(e.r_ecef_m).all(axis=1) & np.isfinite(e.v_ecef_m_s).all(axis=1)
+    ok = _finite_rows(e.r_ecef_m, e.v_ecef_m_s)
     if not ok.any():
         return None
     t = np.asarray(e.t_s, float)[ok]
@@ -296,7 +309,7 @@ def estimate_oem(p: CoastProducts, e) -> Oem | None:
 def event_opm(p: CoastProducts, kind: str, t_event_s: float) -> Opm:
     info, tr = p.info, p.truth
     m, _, _ = _frame(info)
-    k = min(int(np.searchsorted(tr.t_s, t_event_s - 1e-6)), len(tr.t_s) - 1)
+    k = _event_sample(p, t_event_s)
     r, v = m @ tr.r_eci_m[k], m @ tr.v_eci_m_s[k]
     t = float(tr.t_s[k])
     epoch = int(_utc(info, [t])[0])
@@ -307,8 +320,10 @@ def event_opm(p: CoastProducts, kind: str, t_event_s: float) -> Opm:
     )
     kep = None
     if info.mu_m3_s2:
-        el = elements_from_state(r, v, info.mu_m3_s2)
-        if 0.0 <= el.e < 1.0 and math.isfinite(el.a_m):
+        with np.errstate(all="ignore"):  # a degenerate state gets no elements, not a warning
+            el = elements_from_state(r, v, info.mu_m3_s2)
+        values = (el.a_m, el.e, el.i_rad, el.raan_rad, el.argp_rad, el.nu_rad)
+        if 0.0 <= el.e < 1.0 and all(math.isfinite(x) for x in values):
             kep = {
                 "SEMI_MAJOR_AXIS": el.a_m,
                 "ECCENTRICITY": el.e,
@@ -360,8 +375,9 @@ def write_orbit_products(products: CoastProducts, table_dir: Path) -> dict[str, 
             oem = estimate_oem(products, e)
             if oem is not None:
                 texts[kind] = format_oem(oem)
-    for kind, t in (_event_times(products) if "truth" in names else {}).items():
-        texts[kind] = format_opm(event_opm(products, kind, t))
+    for kind, t in _event_times(products).items():
+        if kind in names:
+            texts[kind] = format_opm(event_opm(products, kind, t))
     written = {}
     try:
         for kind, rel in names.items():
