@@ -134,6 +134,8 @@ _STATE_UNITS = (None, "km", "km", "km", "km/s", "km/s", "km/s", "km/s**2", "km/s
 
 _VERSIONS = ("1.0", "2.0", "3.0")
 _NUMBER = re.compile(r"^[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?$", re.ASCII)
+_NUM = r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d+)?"
+_NUMBERS = re.compile(rf"^{_NUM}(?: {_NUM})*$", re.ASCII)
 _INTEGER = re.compile(r"^[+-]?\d+$", re.ASCII)
 _KEYWORD = re.compile(r"^[A-Z][A-Z0-9_]*$", re.ASCII)
 _LINE_BREAK = re.compile(r"\r\n|\n\r|\r|\n")
@@ -488,6 +490,15 @@ class _Values:
             raise self.error(tok, keyword, f"expected a finite number (got {shown(text)})")
         return x
 
+    def numbers(self, tok: _Token, fields: list[str], keywords) -> list[float]:
+        """The values of a data line: one regex for the whole line (fast), each field again
+        only to name the bad one."""
+        if _NUMBERS.match(" ".join(fields)):
+            values = list(map(float, fields))
+            if all(map(math.isfinite, values)):
+                return values
+        return [self.number(tok, f, k) for f, k in zip(fields, keywords, strict=True)]
+
     def integer(self, tok: _Token) -> int:
         text = str(tok.value)
         if not _INTEGER.match(text) or not -(2**31) <= int(text) < 2**31:
@@ -720,7 +731,7 @@ class _OemSegmentBuilder:
                 f"{fields[0]} is outside START_TIME..STOP_TIME "
                 f"({self.meta['START_TIME']} .. {self.meta['STOP_TIME']})",
             )
-        values = [v.number(tok, f, n) for f, n in zip(fields[1:], names[1:], strict=False)]
+        values = v.numbers(tok, fields[1:], names[1 : len(fields)])
         self.epochs.append(t)
         self.states.append(values[:6])
         self.acc.append(values[6:] if len(values) == 9 else None)
@@ -768,7 +779,7 @@ class _OemSegmentBuilder:
                 tok, "COVARIANCE", f"expected EPOCH before the matrix rows ({_SPEC} §5.2.5.3)"
             )
         cov = self.covs[-1]
-        row = sum(1 for n in range(1, 7) if n * (n + 1) // 2 <= len(cov["values"]))
+        row = cov.get("rows", 0)
         if row >= 6:
             raise v.error(
                 tok,
@@ -782,8 +793,8 @@ class _OemSegmentBuilder:
                 f"row {row + 1} of the lower triangle: expected "
                 f"{row + 1} values, got {len(fields)} ({_SPEC} §5.2.5.4)",
             )
-        cov["values"] += [v.number(tok, f, "COVARIANCE") for f in fields]
-        cov["last"] = tok
+        cov["values"] += v.numbers(tok, fields, ["COVARIANCE"] * len(fields))
+        cov["rows"] = row + 1
 
     def _finish_cov(self, tok: _Token) -> None:
         if not self.covs:
@@ -834,12 +845,15 @@ class _OemSegmentBuilder:
         if any(a is not None for a in self.acc):
             acc = np.array([a if a is not None else [np.nan] * 3 for a in self.acc]) * 1e3
         covs = []
-        for c in self.covs:
-            m = np.zeros((6, 6))
-            m[_TRIL] = np.array(c["values"]) * _KM2_TO_M2
-            m = m + np.tril(m, -1).T
-            utc = int(v.utc(c["tok"], [c["epoch"]], ts)[0])
-            covs.append(OemCovariance(utc, c["frame"], m, c["comments"], c["tok"].line))
+        if self.covs:
+            mats = np.zeros((len(self.covs), 6, 6))
+            mats[:, _TRIL[0], _TRIL[1]] = np.array([c["values"] for c in self.covs]) * _KM2_TO_M2
+            mats = mats + np.swapaxes(np.tril(mats, -1), 1, 2)
+            utcs = v.utc(self.covs[0]["tok"], [c["epoch"] for c in self.covs], ts, "EPOCH")
+            covs = [
+                OemCovariance(int(u), c["frame"], m, c["comments"], c["tok"].line)
+                for u, c, m in zip(utcs.tolist(), self.covs, mats, strict=True)
+            ]
         meta = self.meta
         return OemSegment(
             metadata=dict(meta),

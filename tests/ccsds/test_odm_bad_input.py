@@ -106,7 +106,9 @@ def test_not_utf8(tmp_path: Path) -> None:
     assert "not UTF-8" in msg
 
 
-@pytest.mark.parametrize("bad", ["NaN", "nan", "inf", "-Infinity", "1e999", "1,5", "0x10", ""])
+@pytest.mark.parametrize(
+    "bad", ["NaN", "nan", "inf", "-Infinity", "1e999", "1,5", "0x10", "1.5.5", "+-1", ""]
+)
 def test_nan_and_non_numbers_in_an_ephemeris_line(tmp_path: Path, bad: str) -> None:
     text = _text(*OEM1).replace("-280.045", bad, 1)
     msg = _refused(tmp_path, text)
