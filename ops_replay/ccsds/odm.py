@@ -548,7 +548,11 @@ class _Values:
         return str(tok.value)
 
     def time_system(self, tok: _Token) -> str:
+        """The TIME_SYSTEM, upper case (§7.5.3: a normative value is all upper or all lower
+        case)."""
         value = self.text(tok)
+        if value.islower():
+            value = value.upper()
         if value not in TIME_SYSTEMS:
             raise self.error(
                 tok,

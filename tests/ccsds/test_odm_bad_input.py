@@ -152,12 +152,21 @@ def test_unknown_frame(tmp_path: Path) -> None:
     _expect(msg, _line_of(text, "ZZRF"), "REF_FRAME", "unknown reference frame")
 
 
-@pytest.mark.parametrize("system", ["UT1", "TCB", "GMST", "MET", "utc", ""])
+@pytest.mark.parametrize("system", ["UT1", "TCB", "GMST", "MET", "Utc", ""])
 def test_time_system_that_cannot_be_converted(tmp_path: Path, system: str) -> None:
     text = _text(*OEM1).replace("TIME_SYSTEM         = UTC", f"TIME_SYSTEM = {system}", 1)
     msg = _refused(tmp_path, text)
     what = "expected a value" if not system else "cannot be converted"
     _expect(msg, _line_of(text, f"TIME_SYSTEM = {system}"), "TIME_SYSTEM", what)
+
+
+def test_lower_case_values_are_normative_values(tmp_path: Path) -> None:
+    """§7.5.3: a normative value may be all lower case (Orekit's oemLowerCaseValue test)."""
+    text = _text(*OEM1).replace("TIME_SYSTEM         = UTC", "TIME_SYSTEM = utc", 1)
+    path = tmp_path / "lower.oem"
+    path.write_text(text.replace("= J2000", "= j2000", 1), encoding="utf-8")
+    seg = odm.read_oem(path).segments[0]
+    assert (seg.time_system, seg.ref_frame) == ("UTC", "j2000")
 
 
 def test_time_system_changing_within_an_oem(tmp_path: Path) -> None:
