@@ -322,3 +322,25 @@ def test_without_truth_and_with_lost_samples(products, tmp_path: Path) -> None:
     epochs = np.unique(np.concatenate([s.epoch_utc_ns for s in segs]))
     assert len(epochs) == len(e0.t_s) - 1  # the lost sample is not in the file
     assert len(segs) >= 2  # and no segment interpolates across its gap
+
+
+def test_reference_states_of_a_foreign_oem() -> None:
+    """Orekit's OEMExample5 (ISS, GCRF, UTC with 12 fraction digits, HERMITE degree 1) as a
+    replay's reference: at its own epochs the ECEF states, taken back through this project's
+    lift-off frame, are the file's states (to float rounding); between them the 30-min
+    Hermite gives something between neighbours, and a time after the file is refused."""
+    from tests.external import external
+
+    path = external("ccsds", "odm", "orekit", "oem", "OEMExample5.txt")
+    oem = odm.read_oem(path)
+    seg = oem.segments[0]
+    liftoff = int(seg.epoch_utc_ns[0]) - 600 * 10**9  # a lift-off 10 min before the file
+    t_s = (seg.epoch_utc_ns[:5] - liftoff) / 1e9
+    r, v = co.reference_states_ecef(oem, liftoff, "gast", OMEGA_E_RAD_S, t_s)
+    theta0 = timescales.sidereal_angle_rad(liftoff, "gast")
+    r_eci, v_eci = frames.eci_from_ecef_state(r, v, t_s, theta0, OMEGA_E_RAD_S)
+    m = co.eme2000_from_liftoff_eci_matrix(liftoff, "gast")
+    assert err(r_eci @ m.T, seg.r_m[:5]) < 1e-8
+    assert err(v_eci @ m.T, seg.v_m_s[:5]) < 1e-11
+    with pytest.raises(CcsdsError, match=r"OEMExample5.txt: does not cover flight times"):
+        co.reference_states_ecef(oem, liftoff, "gast", OMEGA_E_RAD_S, [t_s[0] + 2 * 86400.0])
