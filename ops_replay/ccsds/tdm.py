@@ -573,11 +573,19 @@ class _XmlRefused(Exception):
     pass
 
 
-def _local(name: str) -> str:
-    return name.rpartition(":")[2]
+_XML_PARENT = {
+    "tdm": None,
+    "header": "tdm",
+    "body": "tdm",
+    "segment": "body",
+    "metadata": "segment",
+    "data": "segment",
+}
 
 
 def _xml_stream(text: str, source: str) -> _Stream:
+    """The XML front end: expat, small handlers (the hot path is the observations'), every
+    DTD refused. Each leaf element's text and line go into the same stream as KVN's."""
     p = expat.ParserCreate("UTF-8")
     p.buffer_text = True
     p.buffer_size = 1 << 16
@@ -591,16 +599,8 @@ def _xml_stream(text: str, source: str) -> _Stream:
 
     chunks: list[str] = []
     p.CharacterDataHandler = chunks.append
-    stack: list[tuple[str, int]] = []  # (local name, line)
-    state = {
-        "version": "",
-        "version_line": 0,
-        "header_end": 0,
-        "obs_epoch": None,
-        "obs_key": None,
-        "obs_line": 0,
-        "obs_value": None,
-    }
+    ctx: list[str] = []  # the open structural elements
+    info = {"version": "", "version_line": 0, "header_end": 0, "header": 0, "body": 0}
     header: list[tuple[str, str, int]] = []
     hcomments: list[str] = []
     segments: list[_RawSegment] = []
@@ -608,128 +608,135 @@ def _xml_stream(text: str, source: str) -> _Stream:
     ep: list[str] = []
     val: list[str] = []
     lines: list[int] = []
+    leaf: str | None = None  # the open text element
+    leaf_line = 0
+    in_obs = False
+    obs_epoch: str | None = None
+    obs_key: str | None = None
+    obs_value = ""
+    obs_line = 0
 
-    def err(line: int, keyword: str | None, what: str) -> CcsdsError:
-        return ccsds_error(source, line, keyword, what)
+    def err(keyword: str | None, what: str, line: int = 0) -> CcsdsError:
+        return ccsds_error(source, line or p.CurrentLineNumber, keyword, what)
 
-    def text_so_far() -> str:
-        t = "".join(chunks)
+    def junk(where: str) -> None:
+        t = chunks[0] if len(chunks) == 1 else "".join(chunks)
         chunks.clear()
-        return t
+        if t and not t.isspace():
+            raise err(where, f"unexpected text {shown(t.strip())}")
 
-    def no_text(where: str) -> None:
-        t = text_so_far()
-        if t.strip():
-            raise err(p.CurrentLineNumber, where, f"unexpected text {shown(t.strip())}")
-
-    parents_ok = {
-        "tdm": (None,),
-        "header": ("tdm",),
-        "body": ("tdm",),
-        "segment": ("body",),
-        "metadata": ("segment",),
-        "data": ("segment",),
-        "observation": ("data",),
-    }
-
-    def start(name: str, attrs: dict) -> None:
-        name = _local(name) if ":" in name else name
-        line = p.CurrentLineNumber
-        if len(stack) == 5 and stack[4][0] == "observation":  # the hot path
-            no_text("observation")
-            if name == "EPOCH":
-                if state["obs_epoch"] is not None or state["obs_key"] is not None:
-                    raise err(line, "EPOCH", "a second <EPOCH> or one after the measurement")
-            elif state["obs_epoch"] is None:
-                raise err(line, name, "no <EPOCH> before it in this <observation> (5.3.8.2)")
-            elif state["obs_key"] is not None:
-                raise err(line, name, "a second measurement in one <observation> (5.3.8.2)")
-            stack.append((name, line))
-            return
-        parent = stack[-1][0] if stack else None
-        if parent in ("header", "metadata") or (parent == "data" and name == "COMMENT"):
-            no_text(parent)
-            stack.append((name, line))
-            return
-        if parent is not None and parent not in parents_ok:
-            raise err(line, name, f"an element inside <{parent}>, which holds only text")
-        if name not in parents_ok or parent not in parents_ok[name]:
+    def structural_start(name: str, attrs: dict, parent: str | None) -> None:
+        if name not in _XML_PARENT or _XML_PARENT[name] != parent:
             inside = f"<{parent}>" if parent else "the document"
-            raise err(line, name, f"unexpected element in {inside} (503.0-B-2 section 5)")
-        no_text(parent or "tdm")
+            raise err(name, f"unexpected element in {inside} (503.0-B-2 section 5)")
+        line = p.CurrentLineNumber
         if name == "tdm":
             version = attrs.get("version")
             if version is None:
-                raise err(line, "CCSDS_TDM_VERS", "the <tdm> element has no version attribute")
+                raise err("CCSDS_TDM_VERS", "the <tdm> element has no version attribute")
             ident = attrs.get("id", "CCSDS_TDM_VERS")
             if ident != "CCSDS_TDM_VERS":
-                raise err(line, "id", f'expected id="CCSDS_TDM_VERS" (got {shown(ident)})')
-            state["version"], state["version_line"] = version.strip(), line
-        elif name == "segment":
-            if not state["header_end"]:
-                raise err(line, "header", "no <header> before the first <segment>")
-            segments.append(_RawSegment(line, [], [], 0, [], 0, (len(kw), len(kw))))
-        elif name == "data":
-            if not segments or not segments[-1].meta_end_line:
-                raise err(line, "metadata", "no <metadata> before <data> in this <segment>")
-        elif name == "observation":
-            state["obs_epoch"] = state["obs_key"] = state["obs_value"] = None
+                raise err("id", f'expected id="CCSDS_TDM_VERS" (got {shown(ident)})')
+            info["version"], info["version_line"] = version.strip(), line
         elif name in ("header", "body"):
-            seen = [s for s in ("header", "body") if state.get(s)]
-            if name in seen or (name == "header" and "body" in seen):
-                raise err(line, name, "expected one <header> then one <body>")
-            state[name] = line
+            if info[name] or (name == "header" and info["body"]):
+                raise err(name, "expected one <header>, then one <body>")
+            info[name] = line
+        elif name == "segment":
+            if not info["header_end"]:
+                raise err("header", "no <header> before the first <segment>")
+            segments.append(_RawSegment(line, [], [], 0, [], 0, (len(kw), len(kw))))
         elif name == "metadata" and segments[-1].meta_end_line:
-            raise err(line, name, "a second <metadata> in one <segment>")
-        stack.append((name, line))
+            raise err(name, "a second <metadata> in one <segment>")
+        elif name == "data" and (not segments[-1].meta_end_line or segments[-1].data_end_line):
+            raise err(name, "expected one <metadata>, then one <data> in a <segment>")
 
-    def end(name: str) -> None:
-        name = _local(name) if ":" in name else name
-        top, line = stack.pop()
-        if len(stack) == 5 and stack[4][0] == "observation":
-            value = text_so_far().strip()
-            if top == "EPOCH":
-                state["obs_epoch"] = value
-            else:
-                state["obs_key"], state["obs_value"], state["obs_line"] = top, value, line
-            return
-        parent = stack[-1][0] if stack else None
-        if parent in ("header", "metadata") or (parent == "data" and top == "COMMENT"):
-            value = text_so_far().strip()
-            if top == "COMMENT":
-                if parent == "header":
-                    hcomments.append(value)
-                elif parent == "metadata":
-                    segments[-1].meta_comments.append(value)
-                else:
-                    segments[-1].data_comments.append(value)
-                return
-            if not value:
-                raise err(line, top, "empty value (503.0-B-2 4.3.1)")
-            (header if parent == "header" else segments[-1].meta).append((top, value, line))
-            return
-        no_text(top)
-        end_line = p.CurrentLineNumber
-        if top == "observation":
-            if state["obs_epoch"] is None:
-                raise err(line, "observation", "an <observation> without <EPOCH> (5.3.8.2)")
-            if state["obs_key"] is None:
-                raise err(line, "EPOCH", "an <observation> without a measurement (5.3.8.2)")
-            kw.append(state["obs_key"])
-            ep.append(state["obs_epoch"])
-            val.append(state["obs_value"])
-            lines.append(state["obs_line"])
-        elif top == "header":
-            state["header_end"] = end_line
-        elif top == "metadata":
-            segments[-1].meta_end_line = end_line
-        elif top == "data":
-            segments[-1].data_end_line = end_line
+    def structural_end(name: str) -> None:
+        line = p.CurrentLineNumber
+        if name == "header":
+            info["header_end"] = line
+        elif name == "metadata":
+            segments[-1].meta_end_line = line
+        elif name == "data":
+            segments[-1].data_end_line = line
             segments[-1].rows = (segments[-1].rows[0], len(kw))
-        elif top == "segment" and not segments[-1].data_end_line:
-            raise err(end_line, "data", "a <segment> without <data>")
-        elif top == "tdm" and not state.get("body"):
-            raise err(end_line, "body", "no <body>")
+        elif name == "segment" and not segments[-1].data_end_line:
+            raise err("data", "a <segment> without <data>")
+        elif name == "body" and not segments:
+            raise err("segment", "no <segment> in the <body>")
+        elif name == "tdm" and not info["body"]:
+            raise err("body", "no <body>")
+
+    def start(name: str, attrs: dict) -> None:
+        nonlocal leaf, leaf_line, in_obs, obs_epoch, obs_key
+        if ":" in name:
+            name = name.rpartition(":")[2]
+        if leaf is not None:
+            raise err(name, f"an element inside <{leaf}>, which holds only text")
+        if chunks:
+            junk("observation" if in_obs else (ctx[-1] if ctx else "tdm"))
+        if in_obs:  # the hot path: EPOCH, then the measurement
+            if name == "EPOCH":
+                if obs_epoch is not None or obs_key is not None:
+                    raise err("EPOCH", "a second <EPOCH>, or one after the measurement")
+            elif obs_epoch is None:
+                raise err(name, "no <EPOCH> before it in this <observation> (5.3.8.2)")
+            elif obs_key is not None:
+                raise err(name, "a second measurement in one <observation> (5.3.8.2)")
+            else:
+                leaf_line = p.CurrentLineNumber
+            leaf = name
+            return
+        parent = ctx[-1] if ctx else None
+        if parent == "data":
+            if name == "observation":
+                in_obs, obs_epoch, obs_key = True, None, None
+                return
+            if name != "COMMENT":
+                raise err(name, "unexpected element in <data>: COMMENT or observation only")
+        if parent in ("header", "metadata", "data"):
+            leaf, leaf_line = name, p.CurrentLineNumber
+            return
+        structural_start(name, attrs, parent)
+        ctx.append(name)
+
+    def end(_name: str) -> None:
+        nonlocal leaf, in_obs, obs_epoch, obs_key, obs_value, obs_line
+        if leaf is not None:
+            t = (chunks[0] if len(chunks) == 1 else "".join(chunks)).strip()
+            chunks.clear()
+            if in_obs:
+                if leaf == "EPOCH":
+                    obs_epoch = t
+                else:
+                    obs_key, obs_value, obs_line = leaf, t, leaf_line
+            elif leaf == "COMMENT":
+                parent = ctx[-1]
+                if parent == "header":
+                    hcomments.append(t)
+                elif parent == "metadata":
+                    segments[-1].meta_comments.append(t)
+                else:
+                    segments[-1].data_comments.append(t)
+            elif not t:
+                raise err(leaf, "empty value (503.0-B-2 4.3.1)", leaf_line)
+            else:
+                (header if ctx[-1] == "header" else segments[-1].meta).append((leaf, t, leaf_line))
+            leaf = None
+            return
+        if chunks:
+            junk("observation" if in_obs else ctx[-1])
+        if in_obs:
+            if obs_key is None:
+                what = "without a measurement" if obs_epoch is not None else "without <EPOCH>"
+                raise err("observation", f"an <observation> {what} (5.3.8.2)")
+            kw.append(obs_key)
+            ep.append(obs_epoch)  # type: ignore[arg-type]
+            val.append(obs_value)
+            lines.append(obs_line)
+            in_obs = False
+            return
+        structural_end(ctx.pop())
 
     p.StartElementHandler = start
     p.EndElementHandler = end
@@ -741,15 +748,13 @@ def _xml_stream(text: str, source: str) -> _Stream:
         ) from None
     except _XmlRefused as e:
         raise ccsds_error(source, p.CurrentLineNumber, None, f"XML refused: {e}") from None
-    if not segments:
-        raise ccsds_error(source, p.CurrentLineNumber, "segment", "no <segment> in the <body>")
     return _Stream(
         "XML",
-        state["version"],
-        state["version_line"],
+        info["version"],
+        info["version_line"],
         header,
         hcomments,
-        state["header_end"],
+        info["header_end"],
         segments,
         pl.Series("k", kw, dtype=pl.String),
         pl.Series("e", ep, dtype=pl.String),
@@ -1081,12 +1086,7 @@ def _data(
     sc = scale[seg[:limit], code[:limit]] if limit else np.zeros(0, np.int32)
     rows10 = np.flatnonzero(sc != 0)
     if len(rows10):
-        parts = v.gather(rows10).str.to_lowercase().str.splitn("e", 2).struct.unnest()
-        exponent = parts["field_1"].cast(pl.Int64, strict=False).fill_null(0) + pl.Series(
-            sc[rows10].astype(np.int64)
-        )
-        text10 = parts["field_0"] + "e" + exponent.cast(pl.String)
-        value[rows10] = text10.cast(pl.Float64).to_numpy()
+        value[rows10] = _scaled_bulk(v.gather(rows10), sc[rows10])
         v_ok10 = np.isfinite(value[rows10])
         if not v_ok10.all():
             limit = int(rows10[np.flatnonzero(~v_ok10)[0]])
@@ -1150,6 +1150,21 @@ def _data(
     names = np.asarray(cats, dtype=np.str_)
     unit_tab = units.astype(np.str_)
     return names[code], utc, value, unit_tab[seg, code] if n else np.zeros(0, np.str_)
+
+
+def _scaled_bulk(texts: pl.Series, powers: np.ndarray) -> np.ndarray:
+    """Decimal texts × 10**powers, each the double nearest the exact decimal product: the
+    power is added to the text's exponent, and the text parsed once."""
+    lower = texts.str.to_lowercase()
+    if not lower.str.contains("e", literal=True).any():
+        mantissa, exponent = lower, pl.Series(powers.astype(np.int64))
+    else:
+        parts = lower.str.splitn("e", 2).struct.unnest()
+        mantissa = parts["field_0"]
+        exponent = parts["field_1"].cast(pl.Int64, strict=False).fill_null(0) + pl.Series(
+            powers.astype(np.int64)
+        )
+    return (mantissa + "e" + exponent.cast(pl.String)).cast(pl.Float64).to_numpy()
 
 
 def _record_error(
