@@ -573,6 +573,11 @@ class _XmlRefused(Exception):
     pass
 
 
+_XML_TRUNCATED = {
+    expat.errors.codes[expat.errors.XML_ERROR_NO_ELEMENTS],
+    expat.errors.codes[expat.errors.XML_ERROR_UNCLOSED_TOKEN],
+    expat.errors.codes[expat.errors.XML_ERROR_PARTIAL_CHAR],
+}
 _XML_PARENT = {
     "tdm": None,
     "header": "tdm",
@@ -743,9 +748,11 @@ def _xml_stream(text: str, source: str) -> _Stream:
     try:
         p.Parse(text.encode("utf-8"), True)
     except expat.ExpatError as e:
-        raise ccsds_error(
-            source, e.lineno, None, f"malformed XML: {expat.ErrorString(e.code)}"
-        ) from None
+        what = f"malformed XML: {expat.ErrorString(e.code)}"
+        open_element = leaf or (ctx[-1] if ctx else None)
+        if e.code in _XML_TRUNCATED and open_element:
+            what += f" (<{open_element}> is not closed: a truncated message?)"
+        raise ccsds_error(source, e.lineno, open_element, what) from None
     except _XmlRefused as e:
         raise ccsds_error(source, p.CurrentLineNumber, None, f"XML refused: {e}") from None
     return _Stream(
