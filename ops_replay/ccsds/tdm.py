@@ -1342,8 +1342,28 @@ def _calendar_exact(utc_ns: np.ndarray, system: str) -> np.ndarray:
     return cal
 
 
-def _epoch_texts(utc_ns: np.ndarray, system: str) -> np.ndarray:
-    cal = _calendar_exact(utc_ns, system)
+def _epoch_texts(obs: TdmObservations, system: str, where: str) -> np.ndarray:
+    """The timetags as text in ``system``; refused where the reader would refuse them: outside
+    1972–2261, or one keyword's records not in strictly increasing time (3.4.10-11)."""
+    utc = obs.epoch_utc_ns
+    # a day inside the reader's years, so that every time system's reading is inside too
+    lo = parse_epoch(f"{_EPOCH_FIRST_YEAR}-01-02T00:00:00")
+    hi = parse_epoch(f"{_EPOCH_LAST_YEAR}-12-30T00:00:00")
+    out = np.flatnonzero((utc < lo) | (utc > hi))
+    if len(out):
+        name = str(obs.keyword[out[0]])
+        raise ccsds_error(where, None, name, f"epoch {int(utc[out[0]])} ns is outside 1972–2261")
+    cal = _calendar_exact(utc, system)
+    for name in np.unique(obs.keyword).tolist():
+        t = cal[obs.keyword == name]
+        if len(t) > 1 and not np.all(np.diff(t) > 0):
+            raise ccsds_error(
+                where,
+                None,
+                name,
+                "records not in strictly increasing time: a TDM holds each keyword's records "
+                "in chronological order, each timetag once (503.0-B-2 3.4.10-11)",
+            )
     return np.datetime_as_string(cal.astype("datetime64[ns]"), unit="ns")
 
 
@@ -1388,7 +1408,7 @@ def format_tdm(tdm: Tdm, encoding: str = "KVN", digits: dict[str, int] | None = 
         if len(bad):
             name = str(obs.keyword[bad[0]])
             raise ccsds_error(where, None, name, f"{obs.value[bad[0]]} is not a TDM value")
-        epochs = _epoch_texts(obs.epoch_utc_ns, meta.time_system)
+        epochs = _epoch_texts(obs, meta.time_system, where)
         values = np.empty(len(obs), object)
         for name in np.unique(obs.keyword).tolist():
             mask = obs.keyword == name

@@ -8,6 +8,8 @@ Files: Orekit's ``src/test/resources/ccsds/tdm/{kvn,xml}/`` (CS-SI/Orekit fe4aee
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -181,3 +183,54 @@ def test_random_segments_round_trip(segs, encoding):
     tdm = Tdm("<random>", "KVN", "2.0", header, ["random"], segs)
     back = parse_tdm(format_tdm(tdm, encoding))
     same_segments(tdm, back, angle_ulps=1)
+
+
+def _obs(keyword, epoch_utc_ns, value, unit):
+    n = len(keyword)
+    return TdmObservations(keyword, epoch_utc_ns, value, unit, np.zeros(n, np.int32))
+
+
+def _write(segment, **kw):
+    header = {"CREATION_DATE": "2026-01-01T00:00:00", "ORIGINATOR": "TEST"}
+    return format_tdm(Tdm("<mine>", "KVN", "2.0", header, [], [segment]), **kw)
+
+
+META = {"TIME_SYSTEM": "UTC", "PARTICIPANT_1": "STATION", "PARTICIPANT_2": "VEHICLE"}
+T = 1_383_642_480_000_000_000  # 2013-11-05T09:08:00 UTC
+
+
+@pytest.mark.parametrize(
+    ("defect", "obs", "what"),
+    [
+        ("nan", _obs(["RANGE"], [T], [np.nan], ["m"]), "RANGE: nan is not a TDM value"),
+        ("inf", _obs(["RANGE"], [T], [np.inf], ["m"]), "RANGE: inf is not a TDM value"),
+        ("unit", _obs(["RANGE"], [T], [1.0], ["s"]), "RANGE: values in s, but"),
+        ("order", _obs(["RANGE"] * 2, [T + 1, T], [1.0, 2.0], ["m"] * 2), "RANGE: records not"),
+        ("repeat", _obs(["RANGE"] * 2, [T, T], [1.0, 2.0], ["m"] * 2), "RANGE: records not"),
+        ("1960", _obs(["RANGE"], [-(10**17)], [1.0], ["m"]), "RANGE: epoch"),
+        ("keyword", _obs(["RANGES"], [T], [1.0], ["m"]), "RANGES: unknown data keyword"),
+        ("empty", _obs([], [], [], []), "DATA_START: a segment without data"),
+    ],
+)
+def test_format_refuses_what_the_reader_would_refuse(defect, obs, what):
+    """The writer never writes a TDM the reader would reject: NaN/Inf, a unit the metadata
+    does not give, records out of time order or repeated, epochs before 1972, unknown
+    keywords, empty segments — one CcsdsError line naming the keyword."""
+    from ops_replay.ccsds.common import CcsdsError
+
+    segment = make_segment(META, obs) if defect not in ("unit", "keyword") else None
+    with pytest.raises(CcsdsError, match=re.escape(what)):
+        if segment is None:
+            segment = make_segment(META, obs)
+        _write(segment)
+
+
+def test_make_segment_validates_metadata():
+    from ops_replay.ccsds.common import CcsdsError
+
+    obs = _obs(["RANGE"], [T], [1.0], ["m"])
+    with pytest.raises(CcsdsError, match="TIME_SYSTEM: 'UT1' cannot be converted"):
+        make_segment({**META, "TIME_SYSTEM": "UT1"}, obs)
+    seg = make_segment({**META, "RANGE_UNITS": "km", "RANGE_MODULUS": "1.5"}, obs)
+    assert seg.range_units == "km" and seg.range_modulus == 1500.0 and seg.path is None
+    assert "RANGE = 2013-11-05T09:08:00.000000000 0.001" in _write(seg)
