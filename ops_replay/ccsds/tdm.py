@@ -203,6 +203,17 @@ _INDEXED_STEMS = (
 )
 
 
+def _err(source: str, line: int | None, keyword: str | None, what: str) -> CcsdsError:
+    """:func:`ccsds_error`, remembering the line (the builder raises the earliest defect)."""
+    error = ccsds_error(source, line, keyword, what)
+    error.tdm_line = line or 0  # type: ignore[attr-defined]
+    return error
+
+
+def _line_of(error: CcsdsError) -> int:
+    return getattr(error, "tdm_line", 0)
+
+
 def data_units(keyword: str, range_units: str | None = None) -> tuple[str, str]:
     """``(unit in the file, unit of the value held)`` of a data keyword: RANGE per
     ``range_units`` (None: the blue book's default km)."""
@@ -354,7 +365,7 @@ def parse_tdm(text: str, source: str = "<text>") -> Tdm:
         first = head.split("\n", 1)[0].strip()
         line = text[: len(text) - len(head)].count("\n") + 1
         what = first.split("=", 1)[0].strip() or None
-        raise ccsds_error(
+        raise _err(
             source,
             line,
             what,
@@ -392,6 +403,9 @@ class _Stream:
     measurement: pl.Series  # String
     line: np.ndarray  # int32
     raw: pl.Series | None = None  # KVN: the record line, for diagnoses
+    pending: CcsdsError | None = None
+    """A defect the front end found: the stream holds what precedes it, and the builder
+    raises whichever defect comes first in the file."""
 
 
 # ---- KVN front end
@@ -416,7 +430,7 @@ def _kv(line: str, lineno: int, source: str, where: str) -> tuple[str, str]:
     key, eq, value = line.partition("=")
     key = key.strip()
     if not eq:
-        raise ccsds_error(
+        raise _err(
             source,
             lineno,
             key.split()[0] if key.split() else None,
@@ -424,7 +438,7 @@ def _kv(line: str, lineno: int, source: str, where: str) -> tuple[str, str]:
         )
     value = value.strip()
     if not value:
-        raise ccsds_error(source, lineno, key, "empty value (503.0-B-2 4.3.1)")
+        raise _err(source, lineno, key, "empty value (503.0-B-2 4.3.1)")
     return key, value
 
 
@@ -448,50 +462,65 @@ def _kvn_stream(text: str, source: str) -> _Stream:
         if not version_line:
             key, value = _kv(ln, i + 1, source, "header")
             if key != "CCSDS_TDM_VERS":
-                raise ccsds_error(source, i + 1, key, "expected CCSDS_TDM_VERS first (3.2.1)")
+                raise _err(source, i + 1, key, "expected CCSDS_TDM_VERS first (3.2.1)")
             version, version_line = value, i + 1
         elif _is_comment(ln):
             hcomments.append(_comment_text(ln))
         else:
             header.append((*_kv(ln, i + 1, source, "header"), i + 1))
 
-    # the sections: META_START META_STOP DATA_START DATA_STOP, again and again
+    # the sections: META_START META_STOP DATA_START DATA_STOP, again and again. A defect
+    # past the header is kept pending: the segments before it are still checked, and the
+    # builder raises whichever defect comes first in the file.
+    pending: list = [None]
+
+    def defer(error: CcsdsError) -> None:
+        if pending[0] is None or _line_of(error) < _line_of(pending[0]):
+            pending[0] = error
+
+    if not len(midx):
+        raise _err(source, n, "META_START", "no segment: expected META_START … DATA_STOP")
     order = ("META_START", "META_STOP", "DATA_START", "DATA_STOP")
+    complete = len(midx) // 4
     for k, (row, name) in enumerate(zip(midx.tolist(), mnames, strict=True)):
         expected = order[k % 4]
         if name != expected:
             opened = f" (the {order[(k - 1) % 4]} at line {int(midx[k - 1]) + 1} is not closed)"
-            raise ccsds_error(
-                source, row + 1, name, f"expected {expected} here{opened if k % 4 else ''}"
+            defer(_err(source, row + 1, name, f"expected {expected} here{opened if k % 4 else ''}"))
+            complete = k // 4
+            break
+    else:
+        if len(midx) % 4:
+            last = int(midx[-1])
+            missing = order[len(midx) % 4]
+            defer(
+                _err(
+                    source,
+                    last + 1,
+                    missing,
+                    f"missing: the {mnames[-1]} at line {last + 1} is never followed by "
+                    f"{missing} (a truncated message?)",
+                )
             )
-    if not len(midx):
-        raise ccsds_error(source, n, "META_START", "no segment: expected META_START … DATA_STOP")
-    if len(midx) % 4:
-        last = int(midx[-1])
-        missing = order[len(midx) % 4]
-        raise ccsds_error(
-            source,
-            last + 1,
-            missing,
-            f"missing: the {mnames[-1]} at line {last + 1} is never followed by {missing} "
-            "(a truncated message?)",
-        )
-    quads = midx.reshape(-1, 4)
+    quads = midx[: 4 * complete].reshape(-1, 4)
 
     # nothing but blank lines between the sections
+    after = int(midx[4 * complete]) if 4 * complete < len(midx) else n
     gaps = [(int(q[1]) + 1, int(q[2])) for q in quads]
     gaps += [(int(quads[i][3]) + 1, int(quads[i + 1][0])) for i in range(len(quads) - 1)]
-    gaps.append((int(quads[-1][3]) + 1, n))
+    gaps.append((int(quads[-1][3]) + 1 if len(quads) else h_end, after))
     for a, b in gaps:
         bad = np.flatnonzero(nonblank[a:b])
         if len(bad):
             row = a + int(bad[0])
             ln = st[row]
-            raise ccsds_error(
-                source,
-                row + 1,
-                re.split(r"[\s=]", ln, maxsplit=1)[0],
-                "outside any section: between sections only blank lines may appear",
+            defer(
+                _err(
+                    source,
+                    row + 1,
+                    re.split(r"[\s=]", ln, maxsplit=1)[0],
+                    "outside any section: between sections only blank lines may appear",
+                )
             )
 
     segments: list[_RawSegment] = []
@@ -505,7 +534,10 @@ def _kvn_stream(text: str, source: str) -> _Stream:
             if _is_comment(ln):
                 mcomments.append(_comment_text(ln))
             else:
-                meta.append((*_kv(ln, i, source, "metadata"), i))
+                try:
+                    meta.append((*_kv(ln, i, source, "metadata"), i))
+                except CcsdsError as error:
+                    defer(error)
         segments.append(_RawSegment(ms + 1, meta, mcomments, me + 1, [], de + 1))
 
     # the data records, all segments at once
@@ -513,6 +545,8 @@ def _kvn_stream(text: str, source: str) -> _Stream:
     np.add.at(step, quads[:, 2] + 1, 1)
     np.add.at(step, quads[:, 3], -1)
     rows = np.flatnonzero((np.cumsum(step[:n]) > 0) & nonblank)
+    if pending[0] is not None:
+        rows = rows[rows + 1 < _line_of(pending[0])]
     data = st.gather(rows)
     candidates = np.flatnonzero(data.str.starts_with("COMMENT").to_numpy())
     comment_rows = [int(c) for c in candidates if _is_comment(data[int(c)])]
@@ -563,6 +597,7 @@ def _kvn_stream(text: str, source: str) -> _Stream:
         frame["v"],
         (rows + 1).astype(np.int32),
         data,
+        pending[0],
     )
 
 
@@ -622,7 +657,7 @@ def _xml_stream(text: str, source: str) -> _Stream:
     obs_line = 0
 
     def err(keyword: str | None, what: str, line: int = 0) -> CcsdsError:
-        return ccsds_error(source, line or p.CurrentLineNumber, keyword, what)
+        return _err(source, line or p.CurrentLineNumber, keyword, what)
 
     def junk(where: str) -> None:
         t = chunks[0] if len(chunks) == 1 else "".join(chunks)
@@ -745,16 +780,24 @@ def _xml_stream(text: str, source: str) -> _Stream:
 
     p.StartElementHandler = start
     p.EndElementHandler = end
+    pending: CcsdsError | None = None
     try:
         p.Parse(text.encode("utf-8"), True)
+    except CcsdsError as e:
+        pending = e
     except expat.ExpatError as e:
         what = f"malformed XML: {expat.ErrorString(e.code)}"
         open_element = leaf or (ctx[-1] if ctx else None)
         if e.code in _XML_TRUNCATED and open_element:
             what += f" (<{open_element}> is not closed: a truncated message?)"
-        raise ccsds_error(source, e.lineno, open_element, what) from None
+        pending = _err(source, e.lineno, open_element, what)
     except _XmlRefused as e:
-        raise ccsds_error(source, p.CurrentLineNumber, None, f"XML refused: {e}") from None
+        pending = _err(source, p.CurrentLineNumber, None, f"XML refused: {e}")
+    if pending is not None:
+        if not info["header_end"]:
+            raise pending  # nothing before it to check
+        if segments and not segments[-1].data_end_line:  # the records read so far
+            segments[-1].rows = (segments[-1].rows[0], len(kw))
     return _Stream(
         "XML",
         info["version"],
@@ -767,6 +810,7 @@ def _xml_stream(text: str, source: str) -> _Stream:
         pl.Series("e", ep, dtype=pl.String),
         pl.Series("v", val, dtype=pl.String),
         np.asarray(lines, dtype=np.int32),
+        pending=pending,
     )
 
 
@@ -776,21 +820,21 @@ def _xml_stream(text: str, source: str) -> _Stream:
 def _number(text: str, source: str, line: int, key: str, kind: str = "float") -> float:
     if kind.endswith("int"):
         if not _INTEGER.fullmatch(text):
-            raise ccsds_error(source, line, key, f"expected an integer (got {shown(text)})")
+            raise _err(source, line, key, f"expected an integer (got {shown(text)})")
         value = float(int(text))
         if not -(2**31) <= int(text) < 2**31:
-            raise ccsds_error(source, line, key, f"{text} is outside the 4-byte integers (4.3.2)")
+            raise _err(source, line, key, f"{text} is outside the 4-byte integers (4.3.2)")
     else:
         if not _NUMBER.fullmatch(text):
             what = "NaN or Inf is not a TDM value (4.3.5)" if _nan_or_inf(text) else ""
-            raise ccsds_error(source, line, key, what or f"expected a number (got {shown(text)})")
+            raise _err(source, line, key, what or f"expected a number (got {shown(text)})")
         value = float(text)
         if not math.isfinite(value):
-            raise ccsds_error(source, line, key, f"{text} overflows a double (4.3.5)")
+            raise _err(source, line, key, f"{text} overflows a double (4.3.5)")
     if kind.startswith("positive") and not value > 0:
-        raise ccsds_error(source, line, key, f"expected a positive value (got {text})")
+        raise _err(source, line, key, f"expected a positive value (got {text})")
     if kind == "non-negative" and value < 0:
-        raise ccsds_error(source, line, key, f"expected a value ≥ 0 (got {text})")
+        raise _err(source, line, key, f"expected a value ≥ 0 (got {text})")
     return value
 
 
@@ -815,7 +859,7 @@ def _header(stream: _Stream, source: str) -> dict[str, str]:
     except ValueError:
         ok = False
     if not ok:
-        raise ccsds_error(
+        raise _err(
             source,
             stream.version_line,
             "CCSDS_TDM_VERS",
@@ -825,18 +869,18 @@ def _header(stream: _Stream, source: str) -> dict[str, str]:
     lines: dict[str, int] = {}
     for key, value, line in stream.header:
         if key not in _HEADER_KEYWORDS:
-            raise ccsds_error(source, line, key, _unknown_keyword_text(key, "header"))
+            raise _err(source, line, key, _unknown_keyword_text(key, "header"))
         if key in header:
-            raise ccsds_error(source, line, key, f"given twice (first at line {lines[key]})")
+            raise _err(source, line, key, f"given twice (first at line {lines[key]})")
         if key == "CREATION_DATE":
             try:
                 parse_epoch(value)
             except ValueError as e:
-                raise ccsds_error(source, line, key, str(e)) from None
+                raise _err(source, line, key, str(e)) from None
         header[key], lines[key] = value, line
     for key in ("CREATION_DATE", "ORIGINATOR"):
         if key not in header:
-            raise ccsds_error(
+            raise _err(
                 source, stream.header_end_line, key, "missing from the header (mandatory, 3.2)"
             )
     return header
@@ -865,13 +909,13 @@ def _metadata(
     lines: dict[str, int] = {}
     for key, value, ln in items:
         if key not in _META_KINDS:
-            raise ccsds_error(source, ln, key, _unknown_keyword_text(key, "metadata"))
+            raise _err(source, ln, key, _unknown_keyword_text(key, "metadata"))
         if key in metadata:
-            raise ccsds_error(source, ln, key, f"given twice (first at line {lines[key]})")
+            raise _err(source, ln, key, f"given twice (first at line {lines[key]})")
         metadata[key], lines[key] = value, ln
 
     def fail(key: str, what: str) -> CcsdsError:
-        return ccsds_error(source, lines.get(key, end_line), key, what)
+        return _err(source, lines.get(key, end_line), key, what)
 
     for key, value in metadata.items():
         kind = _META_KINDS[key]
@@ -936,7 +980,7 @@ def _metadata(
     applied = metadata.get("CORRECTIONS_APPLIED")
     if corrections and applied is None:
         first = min((k for k in corrections), key=lambda k: lines[k])
-        raise ccsds_error(
+        raise _err(
             source,
             lines[first],
             "CORRECTIONS_APPLIED",
@@ -980,26 +1024,33 @@ def _first_failing(convert, values: np.ndarray) -> int:
 
 def _build(stream: _Stream, source: str) -> Tdm:
     header = _header(stream, source)
+    limit = _line_of(stream.pending) if stream.pending is not None else math.inf
+    defects = [stream.pending] if stream.pending is not None else []
     metas: list[_Meta] = []
-    meta_error: CcsdsError | None = None
     for seg in stream.segments:
+        if seg.line >= limit or not seg.meta_end_line:
+            break
         try:
             meta = _metadata(seg.meta, source, seg.line, seg.meta_end_line)
-            if seg.rows[1] == seg.rows[0]:
-                raise ccsds_error(
+            if seg.rows[1] == seg.rows[0] and seg.data_end_line:
+                raise _err(
                     source,
                     seg.data_end_line,
                     "DATA_STOP" if stream.encoding == "KVN" else "data",
                     "an empty data section: at least one tracking data record (3.1.3)",
                 )
-            metas.append(meta)
         except CcsdsError as e:
-            meta_error = e
+            defects.append(e)
             break
-    n_rows = stream.segments[len(metas)].rows[0] if meta_error else len(stream.keyword)
-    columns = _data(stream, metas, n_rows, source)
-    if meta_error is not None:
-        raise meta_error
+        metas.append(meta)
+    n_rows = stream.segments[len(metas) - 1].rows[1] if metas else 0
+    n_rows = min(n_rows, int(np.searchsorted(stream.line, limit)) if defects else n_rows)
+    try:
+        columns = _data(stream, metas, n_rows, source)
+    except CcsdsError as e:
+        defects.append(e)
+    if defects:
+        raise min(defects, key=_line_of)
     keyword, epoch, value, unit = columns
     segments = []
     for seg, meta in zip(stream.segments, metas, strict=True):
@@ -1141,11 +1192,11 @@ def _data(
         if what == "record":
             raise _record_error(stream, metas, seg, r, source)
         if what == "convert":
-            raise ccsds_error(source, int(lines[r]), name, fail_msg)
+            raise _err(source, int(lines[r]), name, fail_msg)
         key_r = seg[r] * len(cats) + code[r]
         prev = np.flatnonzero((seg[:r] * len(cats) + code[:r] == key_r) & (cal[:r] >= cal[r]))
         same_t = cal[prev[0]] == cal[r]
-        raise ccsds_error(
+        raise _err(
             source,
             int(lines[r]),
             name,
@@ -1188,12 +1239,12 @@ def _record_error(
             what = f"expected 'KEYWORD = timetag measurement' (got {shown(raw)})"
         else:
             what = "expected a timetag and a measurement after '=' (3.4.1; got one field)"
-        return ccsds_error(source, line, first, what)
+        return _err(source, line, first, what)
     meta = metas[int(seg[r])]
     if name not in DATA_KEYWORDS:
-        return ccsds_error(source, line, name, _unknown_keyword_text(name, "data"))
+        return _err(source, line, name, _unknown_keyword_text(name, "data"))
     if meta.data_types is not None and name not in meta.data_types:
-        return ccsds_error(
+        return _err(
             source,
             line,
             name,
@@ -1202,16 +1253,14 @@ def _record_error(
     try:
         cal = parse_epoch(epoch or "")
     except ValueError as e:
-        return ccsds_error(source, line, name, f"timetag: {e}")
+        return _err(source, line, name, f"timetag: {e}")
     year = int(epoch[:4])
     if year < _EPOCH_FIRST_YEAR:
-        return ccsds_error(
-            source, line, name, f"timetag {epoch}: before 1972 (no whole-second TAI − UTC)"
-        )
+        return _err(source, line, name, f"timetag {epoch}: before 1972 (no whole-second TAI − UTC)")
     if year > _EPOCH_LAST_YEAR or cal >= 2**63:
-        return ccsds_error(source, line, name, f"timetag {epoch}: after 2261 (int64 ns)")
+        return _err(source, line, name, f"timetag {epoch}: after 2261 (int64 ns)")
     if len(value.split()) > 1:
-        return ccsds_error(
+        return _err(
             source,
             line,
             name,
@@ -1219,12 +1268,10 @@ def _record_error(
             f"(3.4.1; {shown(epoch + ' ' + value)})",
         )
     if _nan_or_inf(value):
-        return ccsds_error(
-            source, line, name, f"{shown(value)}: NaN or Inf is not a TDM value (4.3.5)"
-        )
+        return _err(source, line, name, f"{shown(value)}: NaN or Inf is not a TDM value (4.3.5)")
     if _NUMBER.fullmatch(value):
-        return ccsds_error(source, line, name, f"measurement {value} overflows a double (4.3.5)")
-    return ccsds_error(source, line, name, f"measurement {shown(value)} is not a number")
+        return _err(source, line, name, f"measurement {value} overflows a double (4.3.5)")
+    return _err(source, line, name, f"measurement {shown(value)} is not a number")
 
 
 # --------------------------------------------------------------------------------------------
@@ -1263,13 +1310,13 @@ def make_segment(
 def _check_units(meta: _Meta, obs: TdmObservations, where: str) -> None:
     for name in np.unique(obs.keyword).tolist():
         if name not in DATA_KEYWORDS:
-            raise ccsds_error(where, None, name, _unknown_keyword_text(name, "data"))
+            raise _err(where, None, name, _unknown_keyword_text(name, "data"))
         if meta.data_types is not None and name not in meta.data_types:
-            raise ccsds_error(where, None, name, "not listed in the segment's DATA_TYPES")
+            raise _err(where, None, name, "not listed in the segment's DATA_TYPES")
         expected = data_units(name, meta.range_units)[1]
         got = np.unique(obs.unit[obs.keyword == name]).tolist()
         if got != [expected]:
-            raise ccsds_error(
+            raise _err(
                 where,
                 None,
                 name,
@@ -1352,12 +1399,12 @@ def _epoch_texts(obs: TdmObservations, system: str, where: str) -> np.ndarray:
     out = np.flatnonzero((utc < lo) | (utc > hi))
     if len(out):
         name = str(obs.keyword[out[0]])
-        raise ccsds_error(where, None, name, f"epoch {int(utc[out[0]])} ns is outside 1972–2261")
+        raise _err(where, None, name, f"epoch {int(utc[out[0]])} ns is outside 1972–2261")
     cal = _calendar_exact(utc, system)
     for name in np.unique(obs.keyword).tolist():
         t = cal[obs.keyword == name]
         if len(t) > 1 and not np.all(np.diff(t) > 0):
-            raise ccsds_error(
+            raise _err(
                 where,
                 None,
                 name,
@@ -1389,12 +1436,12 @@ def format_tdm(tdm: Tdm, encoding: str = "KVN", digits: dict[str, int] | None = 
     header = dict(tdm.header)
     for key in ("CREATION_DATE", "ORIGINATOR"):
         if not header.get(key):
-            raise ccsds_error(where, None, key, "missing from the header: cannot write the TDM")
+            raise _err(where, None, key, "missing from the header: cannot write the TDM")
     for key in header:
         if key not in _HEADER_KEYWORDS:
-            raise ccsds_error(where, None, key, _unknown_keyword_text(key, "header"))
+            raise _err(where, None, key, _unknown_keyword_text(key, "header"))
     if not tdm.segments:
-        raise ccsds_error(where, None, "META_START", "no segment to write")
+        raise _err(where, None, "META_START", "no segment to write")
 
     segments = []
     for s in tdm.segments:
@@ -1402,12 +1449,12 @@ def format_tdm(tdm: Tdm, encoding: str = "KVN", digits: dict[str, int] | None = 
         meta = _metadata(items, where, 0, 0)
         obs = s.observations
         if len(obs) == 0:
-            raise ccsds_error(where, s.line or None, "DATA_START", "a segment without data")
+            raise _err(where, s.line or None, "DATA_START", "a segment without data")
         _check_units(meta, obs, where)
         bad = np.flatnonzero(~np.isfinite(obs.value))
         if len(bad):
             name = str(obs.keyword[bad[0]])
-            raise ccsds_error(where, None, name, f"{obs.value[bad[0]]} is not a TDM value")
+            raise _err(where, None, name, f"{obs.value[bad[0]]} is not a TDM value")
         epochs = _epoch_texts(obs, meta.time_system, where)
         values = np.empty(len(obs), object)
         for name in np.unique(obs.keyword).tolist():

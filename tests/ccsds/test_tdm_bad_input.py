@@ -325,3 +325,29 @@ def test_messages_quote_the_input_safely(tmp_path):
     """An escape sequence in the input reaches the message escaped, on one line."""
     message = rejected(tmp_path, "escape.tdm", sub(KVN, "123.5", "12\x1b[31m3.5"), 19, "ANGLE_1")
     assert "\x1b" not in message and re.search(r"\\x1b", message)
+
+
+def test_earliest_defect_across_structure_and_records(tmp_path):
+    """A bad record before a structural defect (a truncated later segment, text between
+    sections, a metadata line without '=', an XML defect further down) is the one named —
+    and the structural defect when it comes first."""
+    nan = sub(KVN, "1234.6789", "NaN")  # line 18
+    second = KVN[KVN.index("META_START") :]  # lines 22-37 when appended
+    cases = {
+        "nan-then-truncated.tdm": (nan + second[: second.index("DATA_STOP")], 18, "RANGE"),
+        "nan-then-stray-text.tdm": (nan + "junk\n" + second, 18, "RANGE"),
+        "stray-text-then-nan.tdm": (KVN + "junk\n" + sub(second, "1234.6789", "NaN"), 22, "junk"),
+        "nan-then-no-equals.tdm": (nan + sub(second, "PATH = 1,2,1", "PATH 1,2,1"), 18, "RANGE"),
+        "no-equals-then-nan.tdm": (sub(nan, "PATH = 1,2,1", "PATH 1,2,1"), 10, "PATH"),
+        "nan-then-bad-marker-order.tdm": (nan + second.replace("META_STOP", "DATA_STOP"), 18,
+                                          "RANGE"),
+    }  # fmt: skip
+    for name, (text, line, keyword) in cases.items():
+        rejected(tmp_path, name, text, line, keyword)
+    xml_nan = sub(XML, "<RANGE>1234.5678</RANGE>", "<RANGE>NaN</RANGE>")  # line 17
+    truncated = xml_nan[: xml_nan.index("  </body>")]
+    rejected(tmp_path, "xml-nan-then-unclosed.xml", truncated, 17, "RANGE")
+    extra = sub(xml_nan, "</data>", "<extra/></data>")
+    rejected(tmp_path, "xml-nan-then-unknown-element.xml", extra, 17, "RANGE")
+    extra_first = sub(sub(XML, "<data>", "<data><extra/>"), "1234.6789", "NaN")
+    rejected(tmp_path, "xml-unknown-element-then-nan.xml", extra_first, 14, "extra")
