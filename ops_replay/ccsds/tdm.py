@@ -1269,9 +1269,14 @@ def _record_error(
         )
     if _nan_or_inf(value):
         return _err(source, line, name, f"{shown(value)}: NaN or Inf is not a TDM value (4.3.5)")
-    if _NUMBER.fullmatch(value):
-        return _err(source, line, name, f"measurement {value} overflows a double (4.3.5)")
-    return _err(source, line, name, f"measurement {shown(value)} is not a number")
+    if not _NUMBER.fullmatch(value):
+        return _err(source, line, name, f"measurement {shown(value)} is not a number")
+    scaling = _scaling(name, meta.range_units)
+    if not math.isfinite(_scaled(value, scaling)):
+        unit = data_units(name, meta.range_units)
+        what = f" in {unit[1]}" if scaling and scaling != "deg" else ""
+        return _err(source, line, name, f"measurement {value} overflows a double{what} (4.3.5)")
+    return _err(source, line, name, f"timetag {shown(epoch)} is not a calendar instant")
 
 
 # --------------------------------------------------------------------------------------------
