@@ -1,6 +1,6 @@
 """TDM read (and write) speed against polars' CSV read of the same numbers, measured in this run.
 
-    python benchmarks/bench_tdm.py [--n 100000] [--repeat 5]
+    python benchmarks/bench_tdm.py [--n 100000] [--repeat 5] [--cpu]
 
 Data: ``--n`` tracking data records (default 100,000) of a radar pass written by
 :func:`~ops_replay.ccsds.tdm.format_tdm`: two segments (two stations, UTC, PATH 1,2,1,
@@ -15,7 +15,9 @@ DOPPLER_INSTANTANEOUS, values with 17 significant digits — in KVN and in XML.
   Also shown: the CSV read with the epoch left as text.
 
 Target (issue #13): KVN within 10× the baseline, XML within 2 s. Best of ``--repeat``; the
-machine's other load only ever adds time.
+machine's other load only ever adds time. ``--cpu`` times by process CPU time instead, which a
+loaded shared machine perturbs less (polars' threads count once each: the KVN read and the
+baseline both use them).
 """
 
 from __future__ import annotations
@@ -78,12 +80,15 @@ def csv_of(kvn: str) -> str:
     return "\n".join(rows) + "\n"
 
 
+CLOCK = time.perf_counter
+
+
 def best(fn, repeat: int) -> float:
     times = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = CLOCK()
         fn()
-        times.append(time.perf_counter() - t0)
+        times.append(CLOCK() - t0)
     return min(times)
 
 
@@ -91,7 +96,10 @@ def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=100_000)
     ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--cpu", action="store_true", help="time by process CPU time")
     args = ap.parse_args(argv)
+    global CLOCK
+    CLOCK = time.process_time if args.cpu else time.perf_counter
 
     tdm = synthetic_tdm(args.n)
     with tempfile.TemporaryDirectory() as tmp:
@@ -128,8 +136,8 @@ def main(argv: list[str] | None = None) -> None:
         sizes = {p.suffix: p.stat().st_size / 2**20 for p in (kvn_path, xml_path, csv_path)}
 
     print(
-        f"{args.n} records; files: KVN {sizes['.tdm']:.1f} MiB, XML {sizes['.xml']:.1f} MiB, "
-        f"CSV {sizes['.csv']:.1f} MiB"
+        f"{args.n} records ({'CPU' if args.cpu else 'wall'} time); files: "
+        f"KVN {sizes['.tdm']:.1f} MiB, XML {sizes['.xml']:.1f} MiB, CSV {sizes['.csv']:.1f} MiB"
     )
     print(f"  baseline polars CSV read, epoch → datetime[ns]: {t_csv * 1e3:8.1f} ms")
     print(f"  polars CSV read, epoch kept as text:           {t_csv_text * 1e3:8.1f} ms")
