@@ -1091,9 +1091,27 @@ def _data(
     for j, raw in enumerate(stream.segments[:nseg]):
         seg[raw.rows[0] : raw.rows[1]] = j
 
-    # keywords: codes into the categories seen, validity per segment
+    # keywords, timetags and measurements in one polars query (its expressions run in
+    # parallel): keyword codes, ASCII time code A or B with years 1972–2261 parsed to calendar
+    # ns, measurements parsed as doubles
     cats = sorted(set(k.drop_nulls().unique().to_list()) | {""})
-    code = k.fill_null("").cast(pl.Enum(cats)).to_physical().to_numpy().astype(np.int32)
+    ez = pl.col("e").str.strip_chars_end("Z")
+    cols = pl.DataFrame({"k": k, "e": e, "v": v}).select(
+        pl.col("k").fill_null("").cast(pl.Enum(cats)).to_physical().alias("code"),
+        (
+            pl.col("e").str.contains(_EPOCH_RX).fill_null(False)
+            & pl.col("e")
+            .str.slice(0, 4)
+            .cast(pl.Int32, strict=False)
+            .is_between(_EPOCH_FIRST_YEAR, _EPOCH_LAST_YEAR)
+            .fill_null(False)
+        ).alias("e_ok"),
+        (ez.str.slice(7, 1) != "-").fill_null(False).alias("is_b"),
+        ez.str.to_datetime("%Y-%m-%dT%H:%M:%S%.f", time_unit="ns", strict=False).alias("a"),
+        ez.str.len_bytes().alias("len"),
+        pl.col("v").cast(pl.Float64, strict=False).alias("vf"),
+    )
+    code = cols["code"].to_numpy().astype(np.int32)
     allowed = np.zeros((max(nseg, 1), len(cats)), bool)
     scale = np.zeros((max(nseg, 1), len(cats)), np.int32)
     is_deg = np.zeros(len(cats), bool)
@@ -1110,29 +1128,24 @@ def _data(
             units[j, c] = data_units(name, meta.range_units)[1]
     bad_key = ~allowed[seg, code] if n else np.zeros(0, bool)
 
-    # timetags: ASCII time code A or B, years 1972–2261, parsed to calendar ns
-    e_ok = e.str.contains(_EPOCH_RX).fill_null(False)
-    year = e.str.slice(0, 4).cast(pl.Int32, strict=False).fill_null(0)
-    e_ok = e_ok & (year >= _EPOCH_FIRST_YEAR) & (year <= _EPOCH_LAST_YEAR)
-    ez = e.str.strip_chars_end("Z")
-    is_b = (ez.str.slice(7, 1) != "-").fill_null(False)
-    parsed = ez.str.to_datetime("%Y-%m-%dT%H:%M:%S%.f", time_unit="ns", strict=False)
+    is_b = cols["is_b"]
+    parsed = cols["a"]
     if is_b.any():
-        parsed_b = ez.str.to_datetime("%Y-%jT%H:%M:%S%.f", time_unit="ns", strict=False)
+        parsed_b = e.str.strip_chars_end("Z").str.to_datetime(
+            "%Y-%jT%H:%M:%S%.f", time_unit="ns", strict=False
+        )
         parsed = parsed.zip_with(~is_b, parsed_b)
-    e_ok = e_ok & parsed.is_not_null()
+    e_ok = (cols["e_ok"] & parsed.is_not_null()).to_numpy()
     cal = parsed.to_physical().fill_null(0).to_numpy().astype(np.int64, copy=False)
     long_fraction = np.flatnonzero(
-        (ez.str.len_bytes().to_numpy() > np.where(is_b.to_numpy(), 27, 29)) & e_ok.to_numpy()
+        (cols["len"].to_numpy() > np.where(is_b.to_numpy(), 27, 29)) & e_ok
     )
     if len(long_fraction):  # more than 9 fraction digits: rounded half-even like parse_epoch
         cal = cal.copy()
         texts = e.gather(long_fraction).to_list()
         cal[long_fraction] = [parse_epoch(t) for t in texts]
-    e_ok = e_ok.to_numpy()
 
-    # measurements: decimal numbers, finite
-    vf = v.cast(pl.Float64, strict=False)
+    vf = cols["vf"]
     v_ok = vf.is_finite().fill_null(False).to_numpy()
     value = vf.fill_null(0.0).to_numpy().astype(np.float64, copy=True)
 
