@@ -912,6 +912,8 @@ def _metadata(
             raise _err(source, ln, key, _unknown_keyword_text(key, "metadata"))
         if key in metadata:
             raise _err(source, ln, key, f"given twice (first at line {lines[key]})")
+        if not value or "\n" in value or "\r" in value:
+            raise _err(source, ln, key, "expected a value on one line (503.0-B-2 4.3.1)")
         metadata[key], lines[key] = value, ln
 
     def fail(key: str, what: str) -> CcsdsError:
@@ -1460,6 +1462,10 @@ def format_tdm(tdm: Tdm, encoding: str = "KVN", digits: dict[str, int] | None = 
             raise _err(where, None, key, _unknown_keyword_text(key, "header"))
     if not tdm.segments:
         raise _err(where, None, "META_START", "no segment to write")
+    texts = [*header.values(), *tdm.comments] + [c for seg in tdm.segments for c in seg.comments]
+    for text in texts:
+        if "\n" in text or "\r" in text:
+            raise _err(where, None, "COMMENT", f"a line break in {shown(text)}: one line each")
 
     segments = []
     for s in tdm.segments:

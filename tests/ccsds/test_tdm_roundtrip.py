@@ -234,3 +234,13 @@ def test_make_segment_validates_metadata():
     seg = make_segment({**META, "RANGE_UNITS": "km", "RANGE_MODULUS": "1.5"}, obs)
     assert seg.range_units == "km" and seg.range_modulus == 1500.0 and seg.path is None
     assert "RANGE = 2013-11-05T09:08:00.000000000 0.001" in _write(seg)
+
+
+def test_format_refuses_line_breaks_and_empty_values():
+    from ops_replay.ccsds.common import CcsdsError
+
+    obs = _obs(["RANGE"], [T], [1.0], ["m"])
+    with pytest.raises(CcsdsError, match="PARTICIPANT_2: expected a value on one line"):
+        make_segment({**META, "PARTICIPANT_2": ""}, obs)
+    with pytest.raises(CcsdsError, match="COMMENT: a line break"):
+        _write(make_segment(META, obs, comments=["two\nlines"]))
