@@ -564,7 +564,11 @@ def _kvn_stream(text: str, source: str) -> _Stream:
 
     frame = (
         pl.LazyFrame({"l": data})
-        .select(pl.col("l").str.replace_all("\t", " ", literal=True).str.splitn("=", 2).alias("a"))
+        .select(
+            (pl.col("l").str.replace_all("\t", " ", literal=True) if "\t" in text else pl.col("l"))
+            .str.splitn("=", 2)
+            .alias("a")
+        )
         .select(
             pl.col("a").struct.field("field_0").str.strip_chars_end().alias("k"),
             pl.col("a")
@@ -1228,11 +1232,10 @@ def _data(
 def _scaled_bulk(texts: pl.Series, powers: np.ndarray) -> np.ndarray:
     """Decimal texts × 10**powers, each the double nearest the exact decimal product: the
     power is added to the text's exponent, and the text parsed once."""
-    lower = texts.str.to_lowercase()
-    if not lower.str.contains("e", literal=True).any():
-        mantissa, exponent = lower, pl.Series(powers.astype(np.int64))
+    if not (texts.str.contains("e", literal=True) | texts.str.contains("E", literal=True)).any():
+        mantissa, exponent = texts, pl.Series(powers.astype(np.int64))
     else:
-        parts = lower.str.splitn("e", 2).struct.unnest()
+        parts = texts.str.to_lowercase().str.splitn("e", 2).struct.unnest()
         mantissa = parts["field_0"]
         exponent = parts["field_1"].cast(pl.Int64, strict=False).fill_null(0) + pl.Series(
             powers.astype(np.int64)
