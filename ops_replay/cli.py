@@ -165,9 +165,27 @@ def build_parser() -> argparse.ArgumentParser:
     cap.set_defaults(handler=_cmd_capture)
 
     rep = commands.add_parser(
-        "replay", help="run the pipeline on a capture (MCAP) and write the recording and tables"
+        "replay",
+        help="run the pipeline on a capture (MCAP) or a CCSDS TDM and write the recording and "
+        "tables",
     )
-    rep.add_argument("capture", metavar="FILE.mcap", help="capture to replay")
+    rep.add_argument(
+        "capture", metavar="FILE.mcap|FILE.tdm", help="capture or TDM (KVN or XML) to replay"
+    )
+    rep.add_argument(
+        "--reference",
+        default=None,
+        metavar="FILE.oem",
+        help="CCSDS OEM of a reference trajectory: the error-versus-3σ figures are taken "
+        "against it (a TDM, or a capture without truth)",
+    )
+    rep.add_argument(
+        "--nav",
+        action="append",
+        default=[],
+        metavar="CHAIN=FILE.oem",
+        help="a navigation chain's telemetered states as an OEM (a TDM replay; repeatable)",
+    )
     rep.add_argument(
         "--scenario",
         default=None,
@@ -225,6 +243,27 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument("--quiet", action="store_true", help="print nothing but errors")
     rep.add_argument("--check", action="store_true", help="check the scenario's [expect] bounds")
     rep.set_defaults(handler=_cmd_replay)
+
+    exp = commands.add_parser(
+        "export-tdm", help="write a capture's radar streams as a CCSDS TDM (KVN or XML)"
+    )
+    exp.add_argument("capture", metavar="CAPTURE.mcap", help="capture to export")
+    exp.add_argument("--out", required=True, metavar="FILE.tdm", help="TDM file to write")
+    exp.add_argument(
+        "--scenario",
+        default=None,
+        metavar="S",
+        help="scenario whose [tdm] participants name the stations (default: the bundled one "
+        "the capture names)",
+    )
+    exp.add_argument("--xml", action="store_true", help="write the XML encoding (default: KVN)")
+    exp.add_argument(
+        "--nav",
+        action="store_true",
+        help="also write each navigation chain's telemetry as FILE_<chain>.oem (for replay --nav)",
+    )
+    exp.add_argument("--quiet", action="store_true", help="print nothing but errors")
+    exp.set_defaults(handler=_cmd_export_tdm)
 
     check = commands.add_parser(
         "viewer-check",
@@ -350,6 +389,34 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         to_s=args.to_s,
         quiet=args.quiet,
         check=args.check,
+        reference=Path(args.reference) if args.reference else None,
+        nav=_nav_pairs(args.nav),
+    )
+
+
+def _nav_pairs(items: list[str]) -> dict[str, Path]:
+    """``--nav CHAIN=FILE.oem`` (repeatable) → {chain: path}; each chain at most once."""
+    out: dict[str, Path] = {}
+    for item in items:
+        chain, sep, path = item.partition("=")
+        if not sep or not chain or not path:
+            raise UserError(f"--nav: expected CHAIN=FILE.oem (got {item!r})")
+        if chain in out:
+            raise UserError(f"--nav: chain {chain!r} given twice")
+        out[chain] = Path(path)
+    return out
+
+
+def _cmd_export_tdm(args: argparse.Namespace) -> int:
+    from ops_replay.pipeline.tdm_replay import execute_export_tdm
+
+    return execute_export_tdm(
+        Path(args.capture),
+        Path(args.out),
+        Path(args.scenario) if args.scenario else None,
+        encoding="XML" if args.xml else "KVN",
+        nav=args.nav,
+        quiet=args.quiet,
     )
 
 

@@ -61,6 +61,10 @@ from .tracking import (
     within_10m_note,
 )
 
+NOMINAL_CHAIN = "nominal"
+"""The chain a capture without telemetry (a TDM) is extrapolated on: the scenario's nominal
+burn-out state."""
+
 
 def extrapolate(
     sc: Scenario, fr: LiftoffFrame, truth: Trajectory | None, starts, progress=None
@@ -438,6 +442,30 @@ def model_sensitivity(sc: Scenario, fr: LiftoffFrame, truth: Trajectory) -> dict
     return sens
 
 
+def light_time_effects(sc: Scenario, looks: list[LookAngles]) -> dict | None:
+    """Per radar station, the light time its measurement model leaves out (the radars' samples
+    are instantaneous geometric values at their time tags) and what it would do if it were in
+    the data: τ = ρ/c one way; the range a two-way radar measures is that of the vehicle ≈ τ
+    earlier, off by ≈ |ρ̇| τ, and its angles by ≈ ω_LOS τ, with ω_LOS = √((ȧ cos e)² + ė²) the
+    line of sight's angular rate (the first-order light-time expansion; Montenbruck & Gill,
+    *Satellite Orbits*, 2000, §6.2.2 on light time)."""
+    if sc.tracking is None:
+        return None
+    out = {}
+    for lk in looks:
+        if lk.station not in sc.tracking.radars or not lk.visible.any():
+            continue
+        v = lk.visible
+        tau = lk.range_m[v] / C_M_S
+        w = np.hypot(lk.az_rate_rad_s[v] * np.cos(lk.el_rad[v]), lk.el_rate_rad_s[v])
+        out[lk.station] = {
+            "max_one_way_s": float(tau.max()),
+            "max_range_effect_m": float(np.max(np.abs(lk.range_rate_m_s[v]) * tau)),
+            "max_angle_effect_mrad": float(1e3 * np.max(w * tau)),
+        }
+    return out or None
+
+
 def reference_trajectory(sc: Scenario, fr: LiftoffFrame, extrapolations) -> Trajectory:
     """Without truth (a real capture), geometry follows the best extrapolation: the scenario's
     tracking init source if there is one, else the first J2-aware extrapolation."""
@@ -479,6 +507,15 @@ def process_capture(
     fr = liftoff_frame(sc)
     truth, truth_note = truth_from_capture(sc, fr, capture)
     starts, chain_notes = chain_starts(sc, fr, capture, truth)
+    if not starts and not capture.nav and not capture.meta.simulated:
+        # Tracking data alone (a TDM without --nav): no telemetry starts a chain; the one
+        # state known without it is the scenario's nominal (pre-flight) burn-out state.
+        nom, _ = nominal_trajectory(sc, fr)
+        starts[NOMINAL_CHAIN] = (nom.r_eci_m[0].copy(), nom.v_eci_m_s[0].copy())
+        chain_notes.append(
+            f"{NOMINAL_CHAIN}: the capture has no navigation telemetry: extrapolated from the "
+            "scenario's nominal burn-out state"
+        )
     if not starts:
         raise CaptureMismatch("no extrapolation chain has a state at the coast's start")
     sens = model_sensitivity(sc, fr, truth) if truth is not None else {}
@@ -502,6 +539,7 @@ def process_capture(
         "truth_note": truth_note,
         "geometry_from": "truth" if truth is not None else geometry_traj.model,
     }
+    summary["light_time"] = light_time_effects(sc, looks)
     if truth is None:
         summary["capture"]["note"] = (
             "no truth in this capture: error plots are replaced by residual and consistency "

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from ..errors import OutputError, ScenarioError
 from ..products import Event
-from ..products.summary.coast import Damage, LostMessages, ReplaySummary
+from ..products.summary.coast import Damage, LostMessages, ReplaySummary, TdmIntake
 from ..scenario import DEFAULT_SCENARIO_PATH, Scenario, load_scenario
 from ..studies import accepting
 from . import check_expectations, coast, run_study, study_of
@@ -188,14 +188,38 @@ def execute_replay(
     to_s: float | None = None,
     quiet: bool = False,
     check: bool = False,
+    reference: Path | None = None,
+    nav: dict[str, Path] | None = None,
 ) -> int:
-    """Replay a capture; exit 0, 1 (``--check`` failed), or 3 (the capture was damaged)."""
+    """Replay a capture (MCAP) or a CCSDS TDM; exit 0, 1 (``--check`` failed), or 3 (the
+    capture was damaged, or observations of the TDM could not be used).
+
+    ``reference``: an OEM the errors are taken against (a TDM, or a capture without truth);
+    ``nav``: chain → OEM of its telemetered states (a TDM only)."""
     from ..report.progress import progress_bar
     from ..sinks.mcap_read import read_capture
     from ..sinks.rerun.coast import blueprint
+    from .tdm_replay import is_tdm, load_tdm_capture, reference_truth
 
-    capture = read_capture(Path(capture_path))
-    sc = scenario_for(capture, scenario_path)
+    tdm_summary = None
+    if is_tdm(Path(capture_path)):
+        sc, capture, tdm_summary = load_tdm_capture(
+            Path(capture_path), scenario_path, reference, nav
+        )
+    else:
+        if nav:
+            raise ScenarioError(
+                f"{capture_path}: --nav is for a TDM replay: a capture carries its own telemetry"
+            )
+        capture = read_capture(Path(capture_path))
+        sc = scenario_for(capture, scenario_path)
+        if reference is not None:
+            if capture.truth is not None:
+                raise ScenarioError(
+                    f"{capture_path}: --reference: expected a capture without truth (this one "
+                    "has the simulation's own)"
+                )
+            capture = dataclasses.replace(capture, truth=reference_truth(sc, reference))
     if sc.seed != capture.meta.seed:
         sc = sc.with_seed(capture.meta.seed)  # labels only: nothing is drawn in a replay
     notes = []
@@ -227,7 +251,8 @@ def execute_replay(
         if damage.damaged:
             cap = products.summary.capture
             for n in cap.chains_missing:
-                if "carried back" in n:  # made, from less: a degraded start
+                if "carried back" in n or n.startswith(f"{coast.NOMINAL_CHAIN}:"):
+                    # made, from less: a degraded start, or the nominal state of a TDM
                     notes.append(f"degraded: extrapolation from {n}")
                 else:
                     not_made.append(f"extrapolation from {n}")
@@ -243,7 +268,9 @@ def execute_replay(
 
     def amend():
         fields = {k: v for k, v in vars(damage).items() if k not in ("lost", "unverified")}
+        extra = {"tdm": TdmIntake.model_validate(tdm_summary)} if tdm_summary else {}
         return {
+            **extra,
             "replay": ReplaySummary(
                 capture=str(capture_path),
                 notes=notes,
@@ -252,7 +279,7 @@ def execute_replay(
                 unverified=list(damage.unverified),
                 not_made=list(not_made),
                 damaged=damage.damaged,
-            )
+            ),
         }
 
     if damage.damaged:  # before the work, and whatever --quiet says: losses are never silent

@@ -484,6 +484,47 @@ class Tracking(ScenarioTable):
         }
 
 
+RangeIs = Literal["one_way", "round_trip"]
+ModulusBy = Literal["continuity", "prediction"]
+
+
+class TdmStation(ScenarioTable):
+    """How one station's TDM observations become its radar stream. CCSDS 503.0-B-2 leaves
+    these to the agencies' interface agreement (§3.5.2.6: a two-way RANGE may hold the round
+    trip or half of it; §3.3.3.29 RANGE_MODULUS: how the ambiguity is resolved); the scenario
+    states them, never the code."""
+
+    participant: Text | None = None
+    """The TDM's PARTICIPANT_n name of this station (default: the station id)."""
+    range_is: RangeIs | None = None
+    modulus: ModulusBy | None = None
+
+
+class TdmSettings(ScenarioTable):
+    """Replay of a CCSDS TDM (issue #13 §3): the measurement model's settings per participant
+    (``[tdm.stations.<ID>]`` overrides the defaults here)."""
+
+    range_is: RangeIs | None = None
+    """What RANGE holds on a two-way path (PATH = 1,2,1): "one_way", the slant range (half the
+    round trip — what ops-replay's radars report and ``export-tdm`` writes), or "round_trip"
+    (halved when the stream is made). No default: a two-way range without it is refused."""
+    modulus: ModulusBy = "continuity"
+    """How a RANGE_MODULUS is resolved: "continuity" (the first value by the prediction — the
+    reference trajectory if given, else the scenario's nominal one — each later one by the
+    nearest to its predecessor: a wrap never shows as a jump) or "prediction" (each value by
+    the prediction alone)."""
+    stations: Annotated[dict[StationId, TdmStation], Field(default_factory=dict)]
+
+    def of(self, station_id: str) -> dict[str, str | None]:
+        """The effective settings of one station."""
+        o = self.stations.get(station_id, TdmStation())
+        return {
+            "participant": o.participant or station_id,
+            "range_is": o.range_is or self.range_is,
+            "modulus": o.modulus or self.modulus,
+        }
+
+
 SOURCE_PATTERN = r"^(radar:(own|any|[A-Z][A-Z0-9_]*)|[a-z0-9_]+_(two_body|j2|telemetry))$"
 
 
@@ -553,6 +594,7 @@ class Scenario(ScenarioFile):
     burn: Burn | None = None
     tracking: Tracking | None = None
     priority: PointingPriority | None = None
+    tdm: TdmSettings | None = None
     expect: Annotated[
         dict[ExpectKey, Bound],
         Field(
@@ -618,6 +660,8 @@ class Scenario(ScenarioFile):
                     i,
                     got=sid,
                 )
+        if self.tdm is not None and self.tracking is None:
+            raise expected("a [tracking] table: [tdm] describes its radars", "tdm", got="[tdm]")
         if self.tracking is not None:
             for i, sid in enumerate(self.tracking.radars):
                 if sid not in ids:
@@ -636,6 +680,11 @@ class Scenario(ScenarioFile):
                         "overrides",
                         sid,
                         got=sid,
+                    )
+            for sid in self.tdm.stations if self.tdm is not None else ():
+                if sid not in self.tracking.radars:
+                    raise expected(
+                        "a station listed in tracking.radars", "tdm", "stations", sid, got=sid
                     )
             sources = {
                 f"{c}_{m}" for c in self.extrapolation.chains for m in self.extrapolation.models

@@ -311,6 +311,45 @@ class ReplaySummary(SummaryModel):
     )
 
 
+class TdmIntake(SummaryModel):
+    """``replay FILE.tdm`` only: what the TDM gave and how it became radar streams (issue #13)."""
+
+    source: str = Field(description="path of the TDM")
+    encoding: str = Field(description="KVN or XML")
+    version: str = Field(description="CCSDS_TDM_VERS as written")
+    segments: int
+    samples_used: dict[str, int] = Field(
+        description="radar samples (an epoch with RANGE, ANGLE_1 and ANGLE_2) per station"
+    )
+    kept_not_used: dict[str, int] = Field(
+        description="observations read and kept but used by no filter (Doppler, frequencies, "
+        "…), per keyword"
+    )
+    timetag_ref: list[str] = Field(description="the TIMETAG_REF values of the radar segments")
+    notes: list[str] = Field(description="corrections applied or not, per station and segment")
+    range_is: dict[str, str | None] = Field(
+        description="the scenario's [tdm] range_is per station: what a two-way RANGE held"
+    )
+    reference: str | None = Field(
+        default=None, description="--reference OEM: the trajectory the errors are taken against"
+    )
+    nav: dict[str, str] = Field(
+        default_factory=dict, description="--nav CHAIN=FILE.oem: telemetry of each chain"
+    )
+
+
+class LightTime(SummaryModel):
+    """What the light time, which the radar model leaves out, does to one station's figures
+    (issue #13): the one-way light time τ = ρ/c and, if ignored, a range error ≈ |ρ̇| τ and an
+    angle error ≈ ω_LOS τ (ρ̇ the range rate, ω_LOS the line of sight's angular rate)."""
+
+    max_one_way_s: float = Field(description="largest one-way light time while visible, s")
+    max_range_effect_m: float = Field(description="largest |range rate| × τ while visible, m")
+    max_angle_effect_mrad: float = Field(
+        description="largest line-of-sight rate × τ while visible, mrad"
+    )
+
+
 class CoastSummary(SummaryModel):
     """summary.json of a ``pslv_coast`` run or replay."""
 
@@ -351,3 +390,9 @@ class CoastSummary(SummaryModel):
     )
     outputs: RunOutputs | None = Field(default=None, description="where the run wrote its files")
     replay: ReplaySummary | None = Field(default=None, description="ops-replay replay only")
+    tdm: TdmIntake | None = Field(default=None, description="ops-replay replay FILE.tdm only")
+    light_time: dict[str, LightTime] | None = Field(
+        default=None,
+        description="per radar station: the light time the measurement model leaves out and "
+        "its effect on the radar figures",
+    )
