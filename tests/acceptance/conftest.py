@@ -76,6 +76,27 @@ BUNDLED: dict[str, Command] = {
         "live/pslv_c25_coast_live.rrd",
         needs="capture",
     ),
+    # Issue #13: the capture's radar streams (and telemetry) exported to CCSDS and replayed —
+    # with the telemetry and the truth (from the MCAP replay's OEM) as OEMs, and bare.
+    "export_tdm": Command(
+        "export-tdm {out}/pslv_c25_coast.mcap --nav --out {out}/tdm/pslv_c25_coast.tdm",
+        "tdm/pslv_c25_coast.tdm",
+        needs="replay",
+    ),
+    "tdm_replay": Command(
+        f"replay {{out}}/tdm/pslv_c25_coast.tdm --scenario {COAST} "
+        "--nav ins={out}/tdm/pslv_c25_coast_ins.oem --nav gains={out}/tdm/pslv_c25_coast_gains.oem "
+        "--reference {out}/replay/pslv_c25_coast/oem/truth.oem --out {out}/tdm_replay",
+        "tdm_replay/pslv_c25_coast/summary.json",
+        COAST,
+        needs="export_tdm",
+    ),
+    "tdm_replay_bare": Command(
+        f"replay {{out}}/tdm/pslv_c25_coast.tdm --scenario {COAST} --out {{out}}/tdm_bare",
+        "tdm_bare/pslv_c25_coast/summary.json",
+        COAST,
+        needs="export_tdm",
+    ),
     "montecarlo": Command(
         f"montecarlo {COAST} --runs 100 --check --out {{out}}",
         "pslv_c25_coast/montecarlo.json",
