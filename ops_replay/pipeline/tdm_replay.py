@@ -384,30 +384,50 @@ def is_tdm(path: Path) -> bool:
     return text.startswith(b"CCSDS_TDM_VERS") or (text.startswith(b"<") and b"<tdm" in head)
 
 
-def _oem_states(sc: Scenario, oem_path: Path, t_s=None):
-    """An OEM's states in the project's ECEF, on ``t_s`` (flight times) or at its own epochs."""
+def _oem_nodes_ecef(sc: Scenario, oem_path: Path):
+    """An OEM's own states (no interpolation) in the project's ECEF: flight times, r, v."""
     from ..ccsds.odm import read_oem
-    from ..sinks.ccsds_orbits import reference_states_ecef
+    from ..core import frames
+    from ..sinks.ccsds_orbits import eme2000_from_liftoff_eci_matrix
     from .flight import liftoff_frame
 
     fr = liftoff_frame(sc)
     oem = read_oem(oem_path)
-    if t_s is None:
-        epochs = np.concatenate([seg.epoch_utc_ns for seg in oem.segments])
-        t_s = (np.unique(epochs) - fr.liftoff_utc_ns) / 1e9
-    r, v = reference_states_ecef(
-        oem, fr.liftoff_utc_ns, sc.epoch.sidereal_angle, fr.earth.omega_rad_s, np.asarray(t_s)
+    m = eme2000_from_liftoff_eci_matrix(fr.liftoff_utc_ns, sc.epoch.sidereal_angle)
+    t, r, v = [], [], []
+    for seg in oem.segments:
+        if seg.ref_frame != "EME2000" or seg.center_name != "EARTH":
+            raise ccsds_error(
+                oem_path,
+                seg.line,
+                "REF_FRAME",
+                f"expected EME2000 about EARTH for navigation telemetry (got {seg.ref_frame} "
+                f"about {seg.center_name})",
+            )
+        t.append((seg.epoch_utc_ns - fr.liftoff_utc_ns) / 1e9)
+        r.append(seg.r_m @ m)  # row vectors: r_eci = Mᵀ r_eme2000
+        v.append(seg.v_m_s @ m)
+    t_s, r_eci, v_eci = np.concatenate(t), np.concatenate(r), np.concatenate(v)
+    if np.any(np.diff(t_s) <= 0):
+        raise ccsds_error(oem_path, None, "EPOCH", "states not in increasing time order")
+    r_ecef, v_ecef = frames.ecef_from_eci_state(
+        r_eci, v_eci, t_s, fr.theta0_rad, fr.earth.omega_rad_s
     )
-    return np.asarray(t_s, dtype=np.float64), r, v
+    return t_s, r_ecef, v_ecef
 
 
 def reference_truth(sc: Scenario, oem_path: Path) -> TruthStream:
     """``--reference FILE.oem``: the trajectory the errors are taken against, on the scenario's
     tracking grid (the OEM must cover it: the reader's interpolation says so otherwise)."""
+    from ..ccsds.odm import read_oem
+    from ..sinks.ccsds_orbits import reference_states_ecef
     from .flight import liftoff_frame
 
-    t, r, v = _oem_states(sc, oem_path, liftoff_frame(sc).t_s)
-    return TruthStream(t, r, v)
+    fr = liftoff_frame(sc)
+    r, v = reference_states_ecef(
+        read_oem(oem_path), fr.liftoff_utc_ns, sc.epoch.sidereal_angle, fr.earth.omega_rad_s, fr.t_s
+    )
+    return TruthStream(fr.t_s.copy(), np.asarray(r), np.asarray(v))
 
 
 def nav_from_oem(sc: Scenario, chain: str, oem_path: Path) -> NavStream:
@@ -418,7 +438,7 @@ def nav_from_oem(sc: Scenario, chain: str, oem_path: Path) -> NavStream:
             f"--nav {chain}=…: expected a navigation chain of {sc.path.name} "
             f"({', '.join(c for c in sc.extrapolation.chains if c != 'truth_start')})"
         )
-    t, r, v = _oem_states(sc, oem_path)
+    t, r, v = _oem_nodes_ecef(sc, oem_path)
     return NavStream(chain, t, r, v, np.full(t.size, "", dtype=object).astype(str))
 
 
@@ -571,12 +591,85 @@ def tdm_of_capture(sc: Scenario, capture, vehicle: str) -> tuple[object, dict[st
     return tdm, invalid
 
 
+NAV_GAP_S = 0.75
+"""Telemetry frames further apart than this (2 Hz frames: 0.5 s) start a new OEM segment: an
+OEM segment is one continuous ephemeris (502.0-B-3 §5.2.1), and a telemetry gap is not one."""
+
+
+def nav_oem(sc: Scenario, capture, nav: NavStream):
+    """One navigation chain's telemetered states as an OEM in EME2000 (UTC), one segment per
+    continuous stretch of frames: ECEF (Earth-relative velocity) → the lift-off ECI frame
+    (ops_replay.core.frames) → EME2000 (ops_replay.sinks.ccsds_orbits)."""
+    from ..ccsds.odm import Oem, OemSegment
+    from ..core import frames
+    from ..sinks.ccsds_orbits import eme2000_from_liftoff_eci_matrix
+    from .flight import liftoff_frame
+
+    fr = liftoff_frame(sc)
+    m = eme2000_from_liftoff_eci_matrix(fr.liftoff_utc_ns, sc.epoch.sidereal_angle)
+    r_eci, v_eci = frames.eci_from_ecef_state(
+        nav.r_ecef_m, nav.v_ecef_m_s, nav.t_s, fr.theta0_rad, fr.earth.omega_rad_s
+    )
+    r, v = r_eci @ m.T, v_eci @ m.T
+    t_ns = capture.meta.liftoff_utc_ns + np.rint(nav.t_s * 1e9).astype(np.int64)
+    cuts = np.flatnonzero(np.diff(nav.t_s) > NAV_GAP_S) + 1
+    segments = []
+    for part in np.split(np.arange(nav.t_s.size), cuts):
+        if part.size == 0:
+            continue
+        start, stop = int(t_ns[part[0]]), int(t_ns[part[-1]])
+        segments.append(
+            OemSegment(
+                metadata={
+                    "OBJECT_NAME": sc.name.upper(),
+                    "OBJECT_ID": f"{sc.name.upper()}-{nav.chain.upper()}",
+                    "CENTER_NAME": "EARTH",
+                    "REF_FRAME": "EME2000",
+                    "TIME_SYSTEM": "UTC",
+                    "START_TIME": format_epoch(start),
+                    "STOP_TIME": format_epoch(stop),
+                },
+                comments=[
+                    f"navigation chain {nav.chain}: telemetered states of a capture of "
+                    f"scenario {sc.name} (ops-replay export-tdm --nav)"
+                ],
+                object_name=sc.name.upper(),
+                object_id=f"{sc.name.upper()}-{nav.chain.upper()}",
+                center_name="EARTH",
+                ref_frame="EME2000",
+                time_system="UTC",
+                ref_frame_epoch_utc_ns=None,
+                interpolation=None,
+                interpolation_degree=None,
+                useable_start_utc_ns=None,
+                useable_stop_utc_ns=None,
+                start_utc_ns=start,
+                stop_utc_ns=stop,
+                epoch_utc_ns=t_ns[part],
+                r_m=r[part],
+                v_m_s=v[part],
+                a_m_s2=None,
+                covariances=[],
+                line=0,
+            )
+        )
+    return Oem(
+        source="<export>",
+        encoding="KVN",
+        version="3.0",
+        header={"CREATION_DATE": "", "ORIGINATOR": "ops-replay"},
+        comments=[],
+        segments=segments,
+    )
+
+
 def execute_export_tdm(
     capture_path: Path,
     out_path: Path,
     scenario_path: Path | None = None,
     *,
     encoding: str = "KVN",
+    nav: bool = False,
     quiet: bool = False,
 ) -> int:
     """``export-tdm CAPTURE.mcap --out FILE.tdm``: exit 0, or 3 when the capture was damaged
@@ -607,6 +700,20 @@ def execute_export_tdm(
         write_text(Path(out_path), text)
     except OSError as err:
         raise OutputError(f"{out_path}: cannot write the TDM: {err.strerror or err}") from err
+    written = [str(out_path)]
+    if nav:
+        from ..ccsds.odm import format_oem
+
+        stem = Path(out_path)
+        for stream in capture.nav:
+            oem = nav_oem(sc, capture, stream)
+            oem = type(oem)(**{**vars(oem), "header": {**oem.header, "CREATION_DATE": now}})
+            path = stem.with_name(f"{stem.stem}_{stream.chain}.oem")
+            try:
+                write_text(path, format_oem(oem, encoding=encoding))
+            except OSError as err:
+                raise OutputError(f"{path}: cannot write the OEM: {err.strerror or err}") from err
+            written.append(str(path))
     n = sum(int(seg.observations.keyword.size) // 3 for seg in tdm.segments)
     for station, k in invalid.items():
         if k:
@@ -619,4 +726,6 @@ def execute_export_tdm(
             f"{len({s.participants[1] for s in tdm.segments})} stations in "
             f"{len(tdm.segments)} segments ({encoding})"
         )
+        for path in written[1:]:
+            print(f"wrote {path}")
     return EXIT_DAMAGED if capture.damage.damaged else 0
