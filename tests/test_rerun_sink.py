@@ -1025,3 +1025,20 @@ def test_covariance_about_the_truth(tracked_rrd, tracked):
     k = int(np.argmin(np.abs(t - m.t_s[np.argmin(m.range_m)])))
     cpa = read_entity(tracked_rrd, "/covariance/BIAK/ekf/at_cpa/ellipsoid_3sigma", static=True)
     np.testing.assert_allclose(column_values(cpa, "Ellipsoids3D:centers")[0], centres[k], atol=1e-3)
+
+
+def test_without_truth_the_extrapolation_tab_is_left_out(tracked):
+    """A real capture or a bare TDM replay (issue #13): no truth, no extrapolation error to
+    plot — the tab is left out rather than shown empty (the viewer check fails empty views)."""
+    blind = [replace(e, err_m=np.full_like(e.err_m, np.nan)) for e in tracked.extrapolations]
+    p = replace(tracked, extrapolations=blind, pointing=[])
+    names = [c.name for c in coast.blueprint(p).root_container.contents]
+    assert "Extrapolation" not in names
+    assert names[:2] == ["Overview", "Stations"]
+    # one model with errors keeps the tab, with that model's view only
+    half = [
+        e if e.model == "j2" else replace(e, err_m=np.full_like(e.err_m, np.nan))
+        for e in tracked.extrapolations
+    ]
+    tab = coast.extrapolation_tab(replace(tracked, extrapolations=half, pointing=[]))
+    assert [v.name for v in tab.contents] == ["J2 extrapolation error (m)"]

@@ -508,7 +508,7 @@ def tdm_of_capture(sc: Scenario, capture, vehicle: str) -> tuple[object, dict[st
     path 1,2,1, RANGE in km (the slant range, half the round trip: the scenario's
     ``tdm.range_is = "one_way"``), ANGLE_TYPE AZEL in degrees. Samples the radar flagged invalid
     (quality 2, a dropout) are not tracking data and are left out (counted per station)."""
-    from ..ccsds.tdm import Tdm, TdmObservations, TdmSegment
+    from ..ccsds.tdm import Tdm, TdmObservations, make_segment
 
     liftoff = capture.meta.liftoff_utc_ns
     segments, invalid = [], {}
@@ -546,8 +546,15 @@ def tdm_of_capture(sc: Scenario, capture, vehicle: str) -> tuple[object, dict[st
                 "DATA_QUALITY": "DEGRADED" if degraded else "RAW",
             }
             segments.append(
-                TdmSegment(
-                    metadata=metadata,
+                make_segment(
+                    metadata,
+                    TdmObservations(
+                        keyword=keyword,
+                        epoch_utc_ns=epochs,
+                        value=value,
+                        unit=unit,
+                        line=np.zeros(epochs.size, np.int32),
+                    ),
                     comments=[
                         f"ops-replay export of {rs.station}'s radar stream, scenario {sc.name}",
                         "RANGE is the one-way slant range (half the round trip); the values "
@@ -557,23 +564,6 @@ def tdm_of_capture(sc: Scenario, capture, vehicle: str) -> tuple[object, dict[st
                         f"{rs.sigma_az_rad[0] * 1e3:g} mrad, elevation "
                         f"{rs.sigma_el_rad[0] * 1e3:g} mrad",
                     ],
-                    time_system="UTC",
-                    participants={1: metadata["PARTICIPANT_1"], 2: vehicle},
-                    path=(1, 2, 1),
-                    path_1=None,
-                    path_2=None,
-                    range_units="km",
-                    range_modulus=None,
-                    corrections={},
-                    corrections_applied=None,
-                    observations=TdmObservations(
-                        keyword=keyword,
-                        epoch_utc_ns=epochs,
-                        value=value,
-                        unit=unit,
-                        line=np.zeros(epochs.size, np.int32),
-                    ),
-                    line=0,
                 )
             )
     tdm = Tdm(
@@ -679,10 +669,9 @@ def execute_export_tdm(
 
     from ..ccsds.tdm import format_tdm
     from ..errors import OutputError
-    from ..products.capture import loss_lines
     from ..sinks.atomic import write_text
     from ..sinks.mcap_read import read_capture
-    from .replay import EXIT_DAMAGED, scenario_for
+    from .replay import EXIT_DAMAGED, loss_lines, scenario_for
 
     capture = read_capture(Path(capture_path))
     sc = scenario_for(capture, scenario_path)

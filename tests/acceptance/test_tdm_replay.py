@@ -13,12 +13,13 @@ import math
 import pytest
 
 # Printed precision (ops_replay.pipeline.tdm_replay.TDM_DIGITS and the OEM writer's digits):
-# ranges 1e-9 km = 1 µm, angles 1e-10° = 1.7e-12 rad, the OEM states 1 mm / 1 µm/s (ECEF →
-# EME2000 → ECEF adds ≈ 1e-9 relative of 7e6 m, ≈ 7 mm at most). A filter's figures move by
-# at most the input's perturbation: the bounds below are those, in the figures' own units.
-POSITION_M = 0.02  # position figures (RMS of errors against the reference OEM)
-VELOCITY_M_S = 1e-4
-RELATIVE = 1e-6  # NIS / NEES means: a relative 1e-6 of a mean of ~3
+# ranges 1e-9 km = 1 µm, angles 1e-10° = 1.7e-12 rad, the OEM states 1e-9 km = 1 µm and
+# 1e-12 km/s = 1e-9 m/s, epochs 1 ns. A filter's figures move by about the input's rounding
+# (measured: ≤ 1.4e-7 m in position figures, ≤ 4e-8 relative in the NEES means): the bounds are
+# ten times the printed digit, in the figures' own units.
+POSITION_M = 1e-5  # 10 µm
+VELOCITY_M_S = 1e-6  # ten times the OEM's 1e-9 m/s is below the filters' own rounding: 1 µm/s
+RELATIVE = 1e-6  # NIS / NEES means (dimensionless, ≈ 3)
 
 COUNTS = ("samples", "t_first_s", "t_last_s", "rejected", "nees_dof")
 

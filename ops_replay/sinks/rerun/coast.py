@@ -484,8 +484,14 @@ def extrapolation_pointing_view(products: CoastProducts, station: str, model: st
 
 
 def extrapolation_tab(products: CoastProducts) -> rrb.Container | None:
-    """Per model (columns): the extrapolation error, then each station's pointing error."""
-    ms = models(products)
+    """Per model (columns): the extrapolation error, then each station's pointing error.
+    Errors are taken against the truth: without one (a real capture, a TDM without
+    ``--reference``) there is nothing to plot, and the tab is left out rather than shown empty."""
+    ms = [
+        m
+        for m in models(products)
+        if any(np.isfinite(e.err_m).any() for e in products.extrapolations if e.model == m)
+    ]
     views = [extrapolation_error_view(products, m) for m in ms]
     for st in dict.fromkeys(p.station for p in products.pointing):
         views += [
