@@ -502,6 +502,13 @@ the TDM gives the filter figures of the capture's replay (tests/acceptance/test_
 states the agreement measured)."""
 
 
+def _now() -> str:
+    """CREATION_DATE: the moment the message is made, UTC (502.0-B-3 / 503.0-B-2 header)."""
+    import datetime as dt
+
+    return dt.datetime.now(dt.UTC).strftime("%Y-%m-%dT%H:%M:%S")
+
+
 def tdm_of_capture(sc: Scenario, capture, vehicle: str) -> tuple[object, dict[str, int]]:
     """The radar streams of a capture as a TDM (CCSDS 503.0-B-2): one segment per station and
     run of equal quality (``DATA_QUALITY`` RAW, or DEGRADED where the radar flagged it), two-way
@@ -571,7 +578,7 @@ def tdm_of_capture(sc: Scenario, capture, vehicle: str) -> tuple[object, dict[st
         encoding="KVN",
         version="2.0",
         header={
-            "CREATION_DATE": "",
+            "CREATION_DATE": _now(),
             "ORIGINATOR": "ops-replay",
             "MESSAGE_ID": f"{sc.name}-{capture.meta.scenario_sha256[:12]}",
         },
@@ -647,7 +654,7 @@ def nav_oem(sc: Scenario, capture, nav: NavStream):
         source="<export>",
         encoding="KVN",
         version="3.0",
-        header={"CREATION_DATE": "", "ORIGINATOR": "ops-replay"},
+        header={"CREATION_DATE": _now(), "ORIGINATOR": "ops-replay"},
         comments=[],
         segments=segments,
     )
@@ -664,7 +671,6 @@ def execute_export_tdm(
 ) -> int:
     """``export-tdm CAPTURE.mcap --out FILE.tdm``: exit 0, or 3 when the capture was damaged
     (what was read is exported, and the losses are named)."""
-    import datetime as _dt
     import sys
 
     from ..ccsds.tdm import format_tdm
@@ -681,8 +687,6 @@ def execute_export_tdm(
     tdm, invalid = tdm_of_capture(sc, capture, vehicle=sc.name.upper())
     if not tdm.segments:
         raise ScenarioError(f"{capture_path}: no radar samples to export")
-    now = _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%dT%H:%M:%S")
-    tdm = type(tdm)(**{**vars(tdm), "header": {**tdm.header, "CREATION_DATE": now}})
     text = format_tdm(tdm, encoding=encoding, digits=TDM_DIGITS)
     try:
         Path(out_path).parent.mkdir(parents=True, exist_ok=True)
@@ -696,7 +700,6 @@ def execute_export_tdm(
         stem = Path(out_path)
         for stream in capture.nav:
             oem = nav_oem(sc, capture, stream)
-            oem = type(oem)(**{**vars(oem), "header": {**oem.header, "CREATION_DATE": now}})
             path = stem.with_name(f"{stem.stem}_{stream.chain}.oem")
             try:
                 write_text(path, format_oem(oem, encoding=encoding))

@@ -129,3 +129,195 @@ def test_light_time_effects_from_the_look_angles() -> None:
     assert got["SHIP_FIJI"]["max_angle_effect_mrad"] == pytest.approx(
         1e3 * (w * tau).max(), rel=1e-12
     )
+
+
+# --- observations → radar streams (capture_from_tdm) ----------------------------------------
+
+
+def _scenario(tmp_path: Path | None = None, old: str | None = None, new: str | None = None):
+    from ops_replay.scenario import load_scenario
+
+    if old is None:
+        return load_scenario(COAST)
+    return load_scenario(_variant(tmp_path, old, new))
+
+
+def _tdm(sc, segments_spec):
+    """A Tdm of segments given as (metadata overrides, [(t_s, keyword, value_si, unit)])."""
+    from ops_replay.ccsds.tdm import Tdm, TdmObservations, make_segment
+
+    segs = []
+    for i, (meta, rows) in enumerate(segments_spec):
+        md = {
+            "TIME_SYSTEM": "UTC",
+            "PARTICIPANT_1": "SHIP_FIJI",
+            "PARTICIPANT_2": "PSLV",
+            "MODE": "SEQUENTIAL",
+            "PATH": "1,2,1",
+            "ANGLE_TYPE": "AZEL",
+            **meta,
+        }
+        md = {k: v for k, v in md.items() if v is not None}
+        t = np.array([r[0] for r in rows])
+        obs = TdmObservations(
+            keyword=np.array([r[1] for r in rows]),
+            epoch_utc_ns=sc.epoch.liftoff_utc_ns + np.rint(t * 1e9).astype(np.int64),
+            value=np.array([r[2] for r in rows], dtype=float),
+            unit=np.array([r[3] for r in rows]),
+            line=np.arange(len(rows), dtype=np.int32) + 10,
+        )
+        segs.append(make_segment(md, obs, line=5 + 100 * i))
+    return Tdm("<test>", "KVN", "2.0", {}, [], segs)
+
+
+def _rows(t0: float, n: int, rng_m: float = 1.0e6, az: float = 1.0, el: float = 0.3, unit="m"):
+    out = []
+    for k in range(n):
+        t = round(t0 + 0.1 * k, 1)
+        out += [(t, "RANGE", rng_m + 10.0 * k, unit), (t, "ANGLE_1", az, "rad")]
+        out += [(t, "ANGLE_2", el, "rad")]
+    return out
+
+
+def _intake(sc, spec, predict=None):
+    from ops_replay.pipeline.tdm_replay import capture_from_tdm
+
+    return capture_from_tdm(
+        sc, _tdm(sc, spec), Path("x.tdm"), predict or (lambda st, t: np.full(t.size, 1.0e6))
+    )
+
+
+def _one_line(err) -> str:
+    text = str(err.value)
+    assert "\n" not in text
+    return text
+
+
+def test_radar_samples_from_a_two_way_tdm() -> None:
+    sc = _scenario()
+    got = _intake(sc, [({}, _rows(1500.0, 5))])
+    (rs,) = got.capture.radars
+    assert rs.station == "SHIP_FIJI"
+    assert np.allclose(rs.t_s, [1500.0, 1500.1, 1500.2, 1500.3, 1500.4], atol=1e-9)
+    assert np.array_equal(rs.range_m, 1.0e6 + 10.0 * np.arange(5))  # one_way: as written
+    assert np.all(rs.az_rad == 1.0) and np.all(rs.el_rad == 0.3)
+    assert np.all(rs.sigma_range_m == 10.0) and np.allclose(rs.sigma_az_rad, 1e-3)
+    assert not got.capture.damage.damaged
+    assert got.summary["samples_used"] == {"SHIP_FIJI": 5}
+
+
+def test_round_trip_ranges_are_halved_and_light_seconds_scaled(tmp_path) -> None:
+    sc = _scenario(tmp_path, 'range_is = "one_way"', 'range_is = "round_trip"')
+    (rs,) = _intake(sc, [({}, _rows(1500.0, 2))]).capture.radars
+    assert np.array_equal(rs.range_m, [0.5e6, 0.5e6 + 5.0])
+    sec = [(1500.0, "RANGE", 2.0e6 / C_M_S, "s"), (1500.0, "ANGLE_1", 1.0, "rad")]
+    sec += [(1500.0, "ANGLE_2", 0.3, "rad")]
+    (rs,) = _intake(sc, [({"RANGE_UNITS": "s"}, sec)]).capture.radars
+    assert rs.range_m[0] == pytest.approx(1.0e6, abs=1e-9)  # s × c, then half the round trip
+
+
+def test_two_way_range_needs_the_scenarios_convention(tmp_path) -> None:
+    from ops_replay.errors import ScenarioError
+
+    sc = _scenario(tmp_path, 'range_is = "one_way"', "# range_is not stated")
+    with pytest.raises(ScenarioError) as err:
+        _intake(sc, [({}, _rows(1500.0, 2))])
+    assert "tdm.range_is" in _one_line(err) and "SHIP_FIJI" in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("meta", "words"),
+    [
+        ({"PARTICIPANT_1": "GHOST"}, ("x.tdm:5", "PARTICIPANT_1", "GHOST", "OP1, SHIP_FIJI")),
+        ({"ANGLE_TYPE": "RADEC"}, ("x.tdm:5", "ANGLE_TYPE", "AZEL", "RADEC")),
+        ({"RANGE_UNITS": "RU"}, ("x.tdm:5", "RANGE_UNITS", "RU")),
+        ({"PATH": "1,2,3", "PARTICIPANT_3": "OP1"}, ("x.tdm:5", "PATH", "1,2,3")),
+    ],
+)
+def test_refused_segments_name_file_line_and_keyword(meta, words) -> None:
+    from ops_replay.errors import UserError
+
+    sc = _scenario()
+    rows = _rows(1500.0, 2, unit="RU" if meta.get("RANGE_UNITS") == "RU" else "m")
+    with pytest.raises(UserError) as err:
+        _intake(sc, [(meta, rows)])
+    line = _one_line(err)
+    for w in words:
+        assert w in line, line
+
+
+def test_incomplete_epochs_are_lost_and_named() -> None:
+    sc = _scenario()
+    rows = _rows(1500.0, 4)
+    rows = [r for r in rows if not (r[0] == 1500.2 and r[1] == "ANGLE_2")]
+    got = _intake(sc, [({}, rows)])
+    (rs,) = got.capture.radars
+    assert rs.t_s.size == 3
+    (lost,) = got.capture.damage.lost
+    assert (lost.channel, lost.reason, lost.count) == (
+        "/radar/SHIP_FIJI/measurement",
+        "incomplete",
+        1,
+    )
+    assert lost.t_first_s == pytest.approx(1500.2)
+    assert got.capture.damage.damaged  # a replay of it exits 3, the loss named
+
+
+def test_a_second_value_at_one_epoch_is_refused() -> None:
+    from ops_replay.errors import UserError
+
+    sc = _scenario()
+    rows = [*_rows(1500.0, 2), (1500.1, "RANGE", 2.0e6, "m")]
+    with pytest.raises(UserError) as err:
+        _intake(sc, [({}, rows)])
+    assert "two RANGE values at one epoch" in _one_line(err)
+
+
+def test_degraded_segments_corrections_and_unused_keywords() -> None:
+    sc = _scenario()
+    extra = [(1500.0, "DOPPLER_INSTANTANEOUS", 10.0, "m/s")]
+    spec = [
+        (
+            {
+                "DATA_QUALITY": "DEGRADED",
+                "CORRECTION_RANGE": "0.5",  # km, like RANGE: +500 m
+                "CORRECTION_ANGLE_1": "0.001",  # deg
+                "CORRECTIONS_APPLIED": "NO",
+            },
+            _rows(1500.0, 2) + extra,
+        )
+    ]
+    got = _intake(sc, spec)
+    (rs,) = got.capture.radars
+    assert np.all(rs.quality == 1)
+    assert rs.range_m[0] == pytest.approx(1.0e6 + 500.0, abs=1e-9)
+    assert rs.az_rad[0] == pytest.approx(1.0 + np.radians(0.001), abs=1e-15)
+    assert got.summary["kept_not_used"] == {"DOPPLER_INSTANTANEOUS": 1}
+    assert any("CORRECTION_RANGE" in n and "added" in n for n in got.summary["notes"])
+
+
+def test_modulus_resolved_against_the_prediction() -> None:
+    sc = _scenario()
+    true = 1.0e6 + 10.0 * np.arange(5)
+    m_km = 300.0
+    rows = [
+        (r[0], r[1], (r[2] % (m_km * 1e3)) if r[1] == "RANGE" else r[2], r[3])
+        for r in _rows(1500.0, 5)
+    ]
+    got = _intake(
+        sc,
+        [({"RANGE_MODULUS": f"{m_km}", "RANGE_MODE": "CONSTANT"}, rows)],
+        predict=lambda st, t: np.full(t.size, 1.05e6),
+    )
+    (rs,) = got.capture.radars
+    assert np.allclose(rs.range_m, true, atol=1e-9)
+
+
+def test_a_tdm_is_told_from_an_mcap(tmp_path) -> None:
+    from ops_replay.pipeline.tdm_replay import is_tdm
+
+    (tmp_path / "a.tdm").write_text("\n  CCSDS_TDM_VERS = 2.0\n")
+    (tmp_path / "b.xml").write_text('<?xml version="1.0"?>\n<tdm id="CCSDS_TDM_VERS">')
+    (tmp_path / "c.mcap").write_bytes(b"\x89MCAP0\r\n")
+    assert is_tdm(tmp_path / "a.tdm") and is_tdm(tmp_path / "b.xml")
+    assert not is_tdm(tmp_path / "c.mcap") and not is_tdm(tmp_path / "missing")
