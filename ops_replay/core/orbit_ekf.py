@@ -1,0 +1,264 @@
+"""The orbit-tracking EKF: orbit, empirical acceleration and per-station biases estimated from
+two-way ranges and az/el pairs of several stations (Joseph-form update of :mod:`.kalman`).
+
+State (n = 9 + 3 S for S stations):
+
+    x = (r, v, a_e,  b_ρ,1, b_az,1, b_el,1, …, b_ρ,S, b_az,S, b_el,S)
+
+r, v in EME2000 (m, m/s), a_e the empirical acceleration (m/s², :mod:`.orbit_dynamics`),
+b the station biases (m, rad, rad), constants (no process noise: a bias of an instrument does
+not wander over a day). The measurement model is :mod:`.orbit_measurements`; a range is
+ρ + b_ρ,s + b_onboard, an az/el pair (az + b_az,s, el + τ₀ + b_el,s).
+
+**Time update**, over sub-steps of at most ``max_step_s`` (so that a perigee between two
+measurements is sampled): x⁻ from the numerical integration, P⁻ = Φ P Φᵀ + Q, Φ the
+integrated transition matrix, biases carried unchanged.
+
+**Process noise, derived** (not tuned): the accelerations the model leaves out, treated as a
+random acceleration of standard deviation σ_u per axis and correlation time τ_u = r/|v| (the
+time over which the geometry the force depends on turns by a radian), whose white-noise
+equivalent has the spectral density q = 2 σ_u² τ_u (the low-frequency PSD of a first-order
+Gauss–Markov process; Tapley, Schutz & Born §4.9). σ_u² is the sum of the squares of:
+
+- the gravity field beyond J2 up to ``kaula_degree`` (Orekit: 20), Kaula's rule
+  (Kaula 1966, *Theory of Satellite Geodesy*, Eq. 5.12; normalised coefficients ≈ 1e-5/n²):
+  a_n ≈ (n + 1) (μ/r²) (R/r)ⁿ √(2n+1) · 1e-5/n², summed in quadrature over n = 3…N;
+- solar radiation pressure, P_⊙ C_R A/m with P_⊙ = 4.56e-6 N/m² (M&G Eq. 3.75);
+- drag, ½ ρ(h) v² C_D A/m with ρ of :mod:`.atmosphere` (Vallado Table 8-4);
+
+split equally over the three axes (σ_axis² = σ_u²/3). The discrete Q of one sub-step h for
+the chain (r, v, a_e) with white acceleration noise q on v and the Gauss–Markov a_e
+(variance σ_a², time constant τ: driving density 2σ_a²/τ) is Van Loan's integral
+(Van Loan 1978, IEEE TAC 23(3), "Computing integrals involving the matrix exponential"),
+evaluated exactly per axis with the 3×3 kinematic matrix.
+
+**Divergence**: ``diverge_nis`` × the 99.9 % χ² point exceeded by ``diverge_count`` consecutive
+measurements is a diverging filter: :class:`FilterDiverged` names where.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import expm
+
+from .atmosphere import density_kg_m3
+from .constants import WGS84
+from .kalman import chi2_gate, joseph_update
+from .orbit_dynamics import N_ORBIT, OrbitForces, acceleration, propagate
+from .orbit_measurements import Frames, MeasurementTerms, Station, predict_azel, predict_range
+
+__all__ = [
+    "FilterDiverged",
+    "FilterResult",
+    "FilterSetup",
+    "Observations",
+    "process_noise_psd",
+    "run_filter",
+    "van_loan_q",
+]
+
+RANGE, AZEL = 0, 1
+P_SUN_N_M2 = 4.56e-6  # solar radiation pressure at 1 au (M&G Eq. 3.75)
+
+
+class FilterDiverged(RuntimeError):
+    """The filter's NIS stayed far outside its bounds (bad input or a broken model)."""
+
+
+@dataclass(frozen=True)
+class Observations:
+    """Measurements in time order: reception time (UTC ns), station index, kind (RANGE/AZEL),
+    values (range in column 0; az, el in columns 0, 1; SI)."""
+
+    t_ns: np.ndarray
+    station: np.ndarray
+    kind: np.ndarray
+    z: np.ndarray
+
+
+@dataclass(frozen=True)
+class FilterSetup:
+    epoch_ns: int  # the epoch of x0 (UTC)
+    x0: np.ndarray  # full state (n)
+    p0: np.ndarray  # full covariance (n × n)
+    stations: tuple[Station, ...]
+    sigma_range_m: np.ndarray  # per station
+    sigma_az_rad: np.ndarray
+    sigma_el_rad: np.ndarray
+    onboard_bias_m: float
+    forces: OrbitForces
+    terms: MeasurementTerms
+    frames: Frames
+    empirical_sigma_m_s2: float  # a_e's steady-state σ (Gauss–Markov), per axis
+    area_m2: float
+    mass_kg: float
+    cr: float
+    cd: float
+    kaula_degree: int
+    max_step_s: float = 300.0
+    diverge_nis: float = 10.0
+    diverge_count: int = 20
+
+
+@dataclass(frozen=True)
+class FilterResult:
+    """Per measurement k (rows in time order) and the final estimate."""
+
+    prefit: np.ndarray  # (N, 2) z − h(x⁻) (column 1 NaN for a range)
+    postfit: np.ndarray  # (N, 2) z − h(x⁺)
+    prefit_sigma: np.ndarray  # (N, 2) √diag S
+    postfit_sigma: np.ndarray  # (N, 2) √diag(H P⁺ Hᵀ)
+    nis: np.ndarray  # (N,)
+    dof: np.ndarray  # (N,) 1 or 2
+    elevation_rad: np.ndarray  # (N,) geometric elevation
+    x: np.ndarray  # (N, n) posterior state
+    sigma: np.ndarray  # (N, n) posterior √diag P
+    x_final: np.ndarray
+    p_final: np.ndarray
+    t_final_ns: int
+
+
+def process_noise_psd(r: np.ndarray, v: np.ndarray, s: FilterSetup) -> float:
+    """q (m²/s³ per axis) of the accelerations the model leaves out (module docstring)."""
+    f = s.forces
+    rn = float(np.linalg.norm(r))
+    vn = float(np.linalg.norm(v))
+    g = f.mu_m3_s2 / rn**2
+    var = 0.0
+    for n in range(3, s.kaula_degree + 1):
+        var += ((n + 1) * g * (f.re_m / rn) ** n * math.sqrt(2 * n + 1) * 1e-5 / n**2) ** 2
+    var += (P_SUN_N_M2 * s.cr * s.area_m2 / s.mass_kg) ** 2
+    h = rn - WGS84.a_m
+    var += (0.5 * density_kg_m3(h) * vn * vn * s.cd * s.area_m2 / s.mass_kg) ** 2
+    tau_u = rn / vn
+    return 2.0 * (var / 3.0) * tau_u
+
+
+def van_loan_q(h: float, q_v: float, sigma_a: float, tau_s: float) -> np.ndarray:
+    """Discrete process noise (3×3, per axis) of (r, v, a_e) over h seconds (Van Loan 1978):
+    ẋ = F x + w, F = [[0, 1, 0], [0, 0, 1], [0, 0, −1/τ]], E[w wᵀ] = diag(0, q_v, 2σ_a²/τ) δ."""
+    inv_tau = 0.0 if math.isinf(tau_s) else 1.0 / tau_s
+    fm = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -inv_tau]])
+    w = np.diag([0.0, q_v, 2.0 * sigma_a**2 * inv_tau])
+    big = np.zeros((6, 6))
+    big[:3, :3] = -fm
+    big[:3, 3:] = w
+    big[3:, 3:] = fm.T
+    e = expm(big * h)
+    phi_t = e[3:, 3:]
+    q = phi_t.T @ e[:3, 3:]
+    return 0.5 * (q + q.T)
+
+
+def _orbit_q(h: float, x: np.ndarray, s: FilterSetup) -> np.ndarray:
+    q1 = van_loan_q(
+        h,
+        process_noise_psd(x[0:3], x[3:6], s),
+        s.empirical_sigma_m_s2 if s.forces.use_empirical else 0.0,
+        s.forces.empirical_tau_s,
+    )
+    return np.kron(q1, np.eye(3))  # blocks (r, v, a_e) × 3 axes, in the state's order
+
+
+def _predict(x, k_station, kind, t_ns, s: FilterSetup):
+    """h(x) and H (m × n) for one measurement."""
+    n = x.size
+    r, v = x[0:3], x[3:6]
+    acc, _ = acceleration((t_ns - s.epoch_ns) * 1e-9, r, s.forces, gradient=False)
+    st = s.stations[k_station]
+    b0 = N_ORBIT + 3 * k_station
+    if kind == RANGE:
+        p = predict_range(r, v, acc, t_ns, st, s.frames, s.terms)
+        hx = p.value + x[b0] + s.onboard_bias_m
+        big_h = np.zeros((1, n))
+        big_h[0, 0:3] = p.d_r[0]
+        big_h[0, b0] = 1.0
+    else:
+        p = predict_azel(r, v, acc, t_ns, st, s.frames, s.terms)
+        hx = p.value + x[b0 + 1 : b0 + 3]
+        big_h = np.zeros((2, n))
+        big_h[:, 0:3] = p.d_r
+        big_h[0, b0 + 1] = 1.0
+        big_h[1, b0 + 2] = 1.0
+    return hx, big_h, p.el_rad
+
+
+def _residual(z, hx, kind):
+    y = z - hx
+    if kind == AZEL:
+        y[0] = (y[0] + math.pi) % (2.0 * math.pi) - math.pi
+    return y
+
+
+def run_filter(obs: Observations, s: FilterSetup) -> FilterResult:
+    """Process every measurement once, in time order (no rejection: all are used)."""
+    n_meas = obs.t_ns.size
+    n = s.x0.size
+    x = s.x0.astype(np.float64).copy()
+    p = s.p0.astype(np.float64).copy()
+    t_prev = s.epoch_ns
+    pre = np.full((n_meas, 2), np.nan)
+    post = np.full((n_meas, 2), np.nan)
+    pre_s = np.full((n_meas, 2), np.nan)
+    post_s = np.full((n_meas, 2), np.nan)
+    nis = np.empty(n_meas)
+    dof = np.empty(n_meas, dtype=np.int64)
+    elev = np.empty(n_meas)
+    xs = np.empty((n_meas, n))
+    sig = np.empty((n_meas, n))
+    gates = {1: chi2_gate(1), 2: chi2_gate(2)}
+    run = 0
+    for k in range(n_meas):
+        t_k = int(obs.t_ns[k])
+        # time update in sub-steps
+        t0 = (t_prev - s.epoch_ns) * 1e-9
+        t1 = (t_k - s.epoch_ns) * 1e-9
+        steps = max(1, math.ceil(abs(t1 - t0) / s.max_step_s))
+        for j in range(steps):
+            ta = t0 + (t1 - t0) * j / steps
+            tb = t0 + (t1 - t0) * (j + 1) / steps
+            x_orb, phi = propagate(x[:N_ORBIT], ta, tb, s.forces)
+            f_full = np.eye(n)
+            f_full[:N_ORBIT, :N_ORBIT] = phi
+            q = np.zeros((n, n))
+            q[:N_ORBIT, :N_ORBIT] = _orbit_q(abs(tb - ta), x[:N_ORBIT], s)
+            x = x.copy()
+            x[:N_ORBIT] = x_orb
+            p = f_full @ p @ f_full.T + q
+            p = 0.5 * (p + p.T)
+        t_prev = t_k
+        kind = int(obs.kind[k])
+        ks = int(obs.station[k])
+        m = 1 if kind == RANGE else 2
+        z = obs.z[k, :m]
+        r_diag = (
+            [s.sigma_range_m[ks] ** 2]
+            if kind == RANGE
+            else [s.sigma_az_rad[ks] ** 2, s.sigma_el_rad[ks] ** 2]
+        )
+        hx, big_h, el = _predict(x, ks, kind, t_k, s)
+        y = _residual(z, hx, kind)
+        up = joseph_update(x, p, z, np.diag(r_diag), big_h, y=y)
+        x, p = up.x, up.P
+        hx2, big_h2, _ = _predict(x, ks, kind, t_k, s)
+        pre[k, :m] = y
+        pre_s[k, :m] = np.sqrt(np.diag(up.S))
+        post[k, :m] = _residual(z, hx2, kind)
+        post_s[k, :m] = np.sqrt(np.maximum(np.diag(big_h2 @ p @ big_h2.T), 0.0))
+        nis[k] = float(up.nis)
+        dof[k] = m
+        elev[k] = el
+        xs[k] = x
+        sig[k] = np.sqrt(np.maximum(np.diag(p), 0.0))
+        run = run + 1 if nis[k] > s.diverge_nis * gates[m] else 0
+        if run >= s.diverge_count:
+            first = k - run + 1
+            raise FilterDiverged(
+                f"the filter diverged: NIS above {s.diverge_nis:g} × its 99.9 % χ² point for "
+                f"{run} consecutive measurements (measurements {first}–{k}, station "
+                f"{s.stations[ks].name})"
+            )
+    return FilterResult(pre, post, pre_s, post_s, nis, dof, elev, xs, sig, x, p, t_prev)
