@@ -97,6 +97,18 @@ _REGISTRY: tuple[Study, ...] = (
         printer="ops_replay.report.pslv_window:print_summary",
         summary="ops_replay.products.summary.window:WindowSummary",
     ),
+    Study(
+        name="orbit_tracking",
+        title="Orbit tracking from real multi-station data: a TDM of two-way ranges and az/el "
+        "through an EKF with station biases (replay FILE.tdm --scenario S)",
+        scenario="ops_replay.scenario.orbit_tracking:OrbitTrackingScenario",
+        build="ops_replay.pipeline.orbit_tracking:build_products",
+        n_steps="ops_replay.pipeline.orbit_tracking:n_progress_steps",
+        tables="ops_replay.sinks.tables_orbit:write_tables",
+        recording="ops_replay.sinks.rerun.orbit:write_recording",
+        printer="ops_replay.report.orbit:print_summary",
+        summary="ops_replay.products.summary.orbit:OrbitSummary",
+    ),
 )
 
 STUDIES: dict[str, Study] = {s.name: s for s in _REGISTRY}

@@ -1,11 +1,12 @@
 """The orbit-tracking EKF: orbit, empirical acceleration and per-station biases estimated from
 two-way ranges and az/el pairs of several stations (Joseph-form update of :mod:`.kalman`).
 
-State (n = 9 + 3 S for S stations):
+State (n = 12 + 3 S for S stations):
 
-    x = (r, v, a_e,  b_ρ,1, b_az,1, b_el,1, …, b_ρ,S, b_az,S, b_el,S)
+    x = (r, v, a_e, j_e,  b_ρ,1, b_az,1, b_el,1, …, b_ρ,S, b_az,S, b_el,S)
 
-r, v in EME2000 (m, m/s), a_e the empirical acceleration (m/s², :mod:`.orbit_dynamics`),
+r, v in EME2000 (m, m/s), a_e the empirical acceleration (m/s²) and j_e its drift (m/s³,
+:mod:`.orbit_dynamics`),
 b the station biases (m, rad, rad), constants (no process noise: a bias of an instrument does
 not wander over a day). The measurement model is :mod:`.orbit_measurements`; a range is
 ρ + b_ρ,s + b_onboard, an az/el pair (az + b_az,s, el + τ₀ + b_el,s).
@@ -26,11 +27,12 @@ Gauss–Markov process; Tapley, Schutz & Born §4.9). σ_u² is the sum of the s
 - solar radiation pressure, P_⊙ C_R A/m with P_⊙ = 4.56e-6 N/m² (M&G Eq. 3.75);
 - drag, ½ ρ(h) v² C_D A/m with ρ of :mod:`.atmosphere` (Vallado Table 8-4);
 
-split equally over the three axes (σ_axis² = σ_u²/3). The discrete Q of one sub-step h for
-the chain (r, v, a_e) with white acceleration noise q on v and the Gauss–Markov a_e
-(variance σ_a², time constant τ: driving density 2σ_a²/τ) is Van Loan's integral
-(Van Loan 1978, IEEE TAC 23(3), "Computing integrals involving the matrix exponential"),
-evaluated exactly per axis with the 3×3 kinematic matrix.
+split equally over the three axes (σ_axis² = σ_u²/3), evaluated at the start of each
+sub-step. The discrete Q of one sub-step h for (r, v) per axis is that of white acceleration
+noise of density q (Bar-Shalom, Li & Kirubarajan, *Estimation with Applications to Tracking
+and Navigation*, 2001, Eq. 6.2.2-12): Q = q [[h³/3, h²/2], [h²/2, h]]. The empirical
+acceleration and its drift are deterministic states (no process noise: what they absorb is
+the constant and linear part of the leak, as Orekit's polynomial model).
 
 **Divergence**: ``diverge_nis`` × the 99.9 % χ² point exceeded by ``diverge_count`` consecutive
 measurements is a diverging filter: :class:`FilterDiverged` names where.
@@ -42,12 +44,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import expm
-
 from .atmosphere import density_kg_m3
 from .constants import WGS84
 from .kalman import chi2_gate, joseph_update
-from .orbit_dynamics import N_ORBIT, OrbitForces, acceleration, propagate
+from .orbit_dynamics import N_ORBIT, acceleration, propagate
 from .orbit_measurements import Frames, MeasurementTerms, Station, predict_azel, predict_range
 
 __all__ = [
@@ -57,7 +57,7 @@ __all__ = [
     "Observations",
     "process_noise_psd",
     "run_filter",
-    "van_loan_q",
+    "white_acceleration_q",
 ]
 
 RANGE, AZEL = 0, 1
@@ -89,10 +89,9 @@ class FilterSetup:
     sigma_az_rad: np.ndarray
     sigma_el_rad: np.ndarray
     onboard_bias_m: float
-    forces: OrbitForces
+    forces: object  # OrbitForces
     terms: MeasurementTerms
     frames: Frames
-    empirical_sigma_m_s2: float  # a_e's steady-state σ (Gauss–Markov), per axis
     area_m2: float
     mass_kg: float
     cr: float
@@ -137,30 +136,15 @@ def process_noise_psd(r: np.ndarray, v: np.ndarray, s: FilterSetup) -> float:
     return 2.0 * (var / 3.0) * tau_u
 
 
-def van_loan_q(h: float, q_v: float, sigma_a: float, tau_s: float) -> np.ndarray:
-    """Discrete process noise (3×3, per axis) of (r, v, a_e) over h seconds (Van Loan 1978):
-    ẋ = F x + w, F = [[0, 1, 0], [0, 0, 1], [0, 0, −1/τ]], E[w wᵀ] = diag(0, q_v, 2σ_a²/τ) δ."""
-    inv_tau = 0.0 if math.isinf(tau_s) else 1.0 / tau_s
-    fm = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -inv_tau]])
-    w = np.diag([0.0, q_v, 2.0 * sigma_a**2 * inv_tau])
-    big = np.zeros((6, 6))
-    big[:3, :3] = -fm
-    big[:3, 3:] = w
-    big[3:, 3:] = fm.T
-    e = expm(big * h)
-    phi_t = e[3:, 3:]
-    q = phi_t.T @ e[:3, 3:]
-    return 0.5 * (q + q.T)
-
-
-def _orbit_q(h: float, x: np.ndarray, s: FilterSetup) -> np.ndarray:
-    q1 = van_loan_q(
-        h,
-        process_noise_psd(x[0:3], x[3:6], s),
-        s.empirical_sigma_m_s2 if s.forces.use_empirical else 0.0,
-        s.forces.empirical_tau_s,
-    )
-    return np.kron(q1, np.eye(3))  # blocks (r, v, a_e) × 3 axes, in the state's order
+def white_acceleration_q(h: float, q: float) -> np.ndarray:
+    """Q (12×12 orbit block) of white acceleration noise of density q over h seconds:
+    q [[h³/3, h²/2], [h²/2, h]] per axis on (r, v) (module docstring)."""
+    out = np.zeros((N_ORBIT, N_ORBIT))
+    i3 = np.eye(3)
+    out[0:3, 0:3] = q * h**3 / 3.0 * i3
+    out[0:3, 3:6] = out[3:6, 0:3] = q * h**2 / 2.0 * i3
+    out[3:6, 3:6] = q * h * i3
+    return out
 
 
 def _predict(x, k_station, kind, t_ns, s: FilterSetup):
@@ -224,7 +208,9 @@ def run_filter(obs: Observations, s: FilterSetup) -> FilterResult:
             f_full = np.eye(n)
             f_full[:N_ORBIT, :N_ORBIT] = phi
             q = np.zeros((n, n))
-            q[:N_ORBIT, :N_ORBIT] = _orbit_q(abs(tb - ta), x[:N_ORBIT], s)
+            q[:N_ORBIT, :N_ORBIT] = white_acceleration_q(
+                abs(tb - ta), process_noise_psd(x[0:3], x[3:6], s)
+            )
             x = x.copy()
             x[:N_ORBIT] = x_orb
             p = f_full @ p @ f_full.T + q

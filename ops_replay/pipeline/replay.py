@@ -175,6 +175,16 @@ def loss_events(damage, t_lo: float, t_hi: float) -> list[Event]:
     return events
 
 
+def _study_named(scenario_path: Path | None) -> str | None:
+    """The ``study`` a scenario file names (None without one); bad files fail later."""
+    if scenario_path is None:
+        return None
+    from ..scenario.loading import read_scenario_table
+
+    data, _ = read_scenario_table(scenario_path)
+    return data.get("study") if isinstance(data, dict) else None
+
+
 def execute_replay(
     capture_path: Path,
     scenario_path: Path | None,
@@ -201,6 +211,10 @@ def execute_replay(
     from ..sinks.rerun.coast import blueprint
     from .tdm_replay import is_tdm, load_tdm_capture, reference_truth
 
+    if is_tdm(Path(capture_path)) and _study_named(scenario_path) == "orbit_tracking":
+        from .orbit_tracking import execute_tdm_replay  # issue #14: its own processing
+
+        return execute_tdm_replay(capture_path, scenario_path, out_dir, quiet=quiet, check=check)
     tdm_summary = None
     if is_tdm(Path(capture_path)):
         sc, capture, tdm_summary = load_tdm_capture(
