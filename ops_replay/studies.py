@@ -36,6 +36,8 @@ class Study:
     montecarlo_summary: str | None = None  # … of montecarlo.json (``ops-replay montecarlo``)
     captures: bool = False  # ``capture``, ``replay`` and ``montecarlo`` accept it (radar
     # tracking and telemetry of a flight)
+    tdm_replay: str | None = None  # ``replay FILE.tdm --scenario S`` of this study runs this
+    # ``execute_tdm_replay(tdm, scenario, out, *, quiet, check) -> exit code`` instead
 
     def load(self, part: str) -> Any:
         """The object a part names (imported now)."""
@@ -108,6 +110,7 @@ _REGISTRY: tuple[Study, ...] = (
         recording="ops_replay.sinks.rerun.orbit:write_recording",
         printer="ops_replay.report.orbit:print_summary",
         summary="ops_replay.products.summary.orbit:OrbitSummary",
+        tdm_replay="ops_replay.pipeline.orbit_tracking:execute_tdm_replay",
     ),
 )
 

@@ -428,7 +428,8 @@ def test_not_toml_is_the_default_but_a_bracket(tmp_path: Path, scenario_path: Pa
         (
             'study = "pslv_coast"',
             'study = "x"',
-            "study: expected one of 'pslv_coast', 'kalpana1_window', 'pslv_window' (got 'x')",
+            "study: expected one of 'pslv_coast', 'kalpana1_window', 'pslv_window', "
+            "'orbit_tracking' (got 'x')",
         ),
         ("seed = 20131105", "seed = 1.0", "seed: expected an integer >= 0 (got 1.0)"),
         ("mask_deg = 0.0", "mask_deg = 91", "visibility.mask_deg: expected an elevation mask in"),

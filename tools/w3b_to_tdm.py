@@ -36,7 +36,6 @@ What the input file does not give, and how it is chosen here (stated, not fitted
 from __future__ import annotations
 
 import argparse
-import math
 import re
 import sys
 from datetime import UTC, datetime
@@ -55,7 +54,9 @@ def _default_source() -> Path:
     import os
 
     env = os.environ.get("OPS_REPLAY_EXTERNAL")
-    bases = [Path(env)] if env else [ROOT.parent / "shared" / "external", Path("/work/shared/external")]
+    bases = (
+        [Path(env)] if env else [ROOT.parent / "shared" / "external", Path("/work/shared/external")]
+    )
     for base in bases:
         if base.is_dir():
             return base / "tracking" / "orekit_W3B"
@@ -101,7 +102,9 @@ def read_measurements(path: Path) -> list[tuple[str, str, str, list[str]]]:
 def read_bulletin_b(paths: list[Path]) -> dict[str, tuple[float, float, float]]:
     """Section 1 of IERS Bulletins B: date → (UT1 − UTC s, x″, y″)."""
     out: dict[str, tuple[float, float, float]] = {}
-    pat = re.compile(r"^\s*(\d{4})\s+(\d{1,2})\s+(\d{1,2})\s+(\d{5})\s+([-\d.]+)\s+([-\d.]+)\s+([-\d.]+)")
+    pat = re.compile(
+        r"^\s*(\d{4})\s+(\d{1,2})\s+(\d{1,2})\s+(\d{5})\s+([-\d.]+)\s+([-\d.]+)\s+([-\d.]+)"
+    )
     for p in paths:
         section = 0
         for line in p.read_text(encoding="latin-1").splitlines():
@@ -209,7 +212,7 @@ def scenario_text(cfg, rows, eop, stations) -> str:
         "schema_version = 1",
         'name = "w3b"',
         'description = "Eutelsat W3B transfer orbit, 2 Nov 2010: real range and az/el tracking '
-        'from 5 stations (Orekit\'s W3B orbit determination)"',
+        "from 5 stations (Orekit's W3B orbit determination)\"",
         "seed = 0",
         'study = "orbit_tracking"',
         f'satellite = "{SATELLITE}"',

@@ -66,7 +66,7 @@ class BodyTable:
 
     def at(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
         u = (t_s - self.t0_s) / self.step_s
-        i = min(max(int(math.floor(u)), 0), self.sun.shape[0] - 2)
+        i = min(max(math.floor(u), 0), self.sun.shape[0] - 2)
         w = u - i
         return (
             self.sun[i] + w * (self.sun[i + 1] - self.sun[i]),
@@ -77,7 +77,7 @@ class BodyTable:
 def body_table(tt0_centuries: float, t_from_s: float, t_to_s: float) -> BodyTable:
     """The Sun and Moon tabulated over [t_from, t_to] (± one step)."""
     t0 = math.floor(min(t_from_s, t_to_s) / _TABLE_STEP_S - 1.0) * _TABLE_STEP_S
-    k = int(math.ceil((max(t_from_s, t_to_s) - t0) / _TABLE_STEP_S)) + 2
+    k = math.ceil((max(t_from_s, t_to_s) - t0) / _TABLE_STEP_S) + 2
     ts = t0 + _TABLE_STEP_S * np.arange(k)
     tt = tt0_centuries + ts / _S_PER_CENTURY
     sun = np.array([sun_eme2000_m(float(x)) for x in tt])

@@ -44,6 +44,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from .atmosphere import density_kg_m3
 from .constants import WGS84
 from .kalman import chi2_gate, joseph_update

@@ -111,7 +111,9 @@ def observations(sc, tdm, tdm_path: Path) -> Observations:
                 raise ScenarioError(
                     f"{where}: ANGLE_2: expected an ANGLE_2 at every ANGLE_1 epoch (az/el pairs)"
                 )
-            rows += [(int(a), k, AZEL, float(b), float(c)) for a, b, c in zip(t1, a1, a2, strict=True)]
+            rows += [
+                (int(a), k, AZEL, float(b), float(c)) for a, b, c in zip(t1, a1, a2, strict=True)
+            ]
     if not rows:
         raise ScenarioError(f"{tdm_path}: expected RANGE or ANGLE_1/ANGLE_2 observations (none)")
     rows.sort(key=lambda r: (r[0], r[1], r[2]))
@@ -133,7 +135,9 @@ class _Initial:
 def _initial(sc) -> _Initial:
     ini = sc.initial
     if ini.opm is None:
-        return _Initial(utc_ns(ini.epoch_utc), np.array(ini.r_eme2000_m), np.array(ini.v_eme2000_m_s))
+        return _Initial(
+            utc_ns(ini.epoch_utc), np.array(ini.r_eme2000_m), np.array(ini.v_eme2000_m_s)
+        )
     from ..ccsds.odm import read_opm
 
     opm = read_opm(sc.opm_path())
@@ -179,9 +183,15 @@ def setup(sc, obs: Observations, off: str | None = None) -> FilterSetup:
     for s in sc.stations:
         lat, lon = math.radians(s.lat_deg), math.radians(s.lon_deg)
         stations.append(
-            Station(s.name, geodetic_to_ecef(lat, lon, s.alt_m), enu_from_ecef_matrix(lat, lon), s.alt_m)
+            Station(
+                s.name, geodetic_to_ecef(lat, lon, s.alt_m), enu_from_ecef_matrix(lat, lon), s.alt_m
+            )
         )
-        x0 += [s.range_bias_m or 0.0, math.radians(s.az_bias_deg or 0.0), math.radians(s.el_bias_deg or 0.0)]
+        x0 += [
+            s.range_bias_m or 0.0,
+            math.radians(s.az_bias_deg or 0.0),
+            math.radians(s.el_bias_deg or 0.0),
+        ]
         p0 += [
             (s.range_bias_sigma_m or 0.0) ** 2,
             math.radians(s.az_bias_sigma_deg or 0.0) ** 2,
@@ -202,7 +212,9 @@ def setup(sc, obs: Observations, off: str | None = None) -> FilterSetup:
         sigma_el_rad=np.radians([s.el_sigma_deg for s in sc.stations]),
         onboard_bias_m=sc.onboard_range_bias_m,
         forces=forces,
-        terms=MeasurementTerms(terms_on["light_time"], terms_on["refraction"], terms_on["troposphere"]),
+        terms=MeasurementTerms(
+            terms_on["light_time"], terms_on["refraction"], terms_on["troposphere"]
+        ),
         frames=Frames(pn, ut1, xp, yp),
         area_m2=sc.spacecraft.area_m2,
         mass_kg=sc.spacecraft.mass_kg,
@@ -215,9 +227,9 @@ def setup(sc, obs: Observations, off: str | None = None) -> FilterSetup:
     )
 
 
-def _stats(a: np.ndarray) -> tuple[float, float, float]:
+def _stats(a: np.ndarray) -> tuple[float | None, float | None, float | None]:
     if a.size == 0:
-        return (math.nan, math.nan, math.nan)
+        return (None, None, None)
     return float(a.mean()), float(np.sqrt((a * a).mean())), float(a.std())
 
 
@@ -318,11 +330,11 @@ def build_products(sc, progress=None, tdm=None, tdm_path: Path | None = None) ->
                 if not isinstance(err, PropagationError | np.linalg.LinAlgError):
                     raise
                 rows.append(
-                    TermRow(term=term, post_std_range_m=math.nan, post_std_az_deg=math.nan,
-                            post_std_el_deg=math.nan, prefit_rms_range_m=math.nan,
-                            prefit_rms_az_deg=math.nan, prefit_rms_el_deg=math.nan,
+                    TermRow(term=term, post_std_range_m=None, post_std_az_deg=None,
+                            post_std_el_deg=None, prefit_rms_range_m=None,
+                            prefit_rms_az_deg=None, prefit_rms_el_deg=None,
                             max_range_bias_difference_m=None,
-                            initial_position_difference_m=None, nis_mean=math.nan)
+                            initial_position_difference_m=None, nis_mean=None)
                 )  # fmt: skip
             if progress:
                 progress(f"without {term}")
@@ -333,7 +345,9 @@ def build_products(sc, progress=None, tdm=None, tdm_path: Path | None = None) ->
         info=info,
         summary=summary,
         stations=tuple(
-            StationInfo(st.name, st.lat_deg, st.lon_deg, st.alt_m, tuple(map(float, s.stations[i].r_itrf_m)))
+            StationInfo(
+                st.name, st.lat_deg, st.lon_deg, st.alt_m, tuple(map(float, s.stations[i].r_itrf_m))
+            )
             for i, st in enumerate(sc.stations)
         ),
         t_ns=obs.t_ns,
@@ -398,6 +412,8 @@ def _summary(sc, obs, res, s, rows, tdm_path, run_time_s) -> OrbitSummary:
         (n, obs.station == k) for k, n in enumerate(names)
     ]:
         for kind, unit, pre, post in _kinds(obs, res, mask):
+            if pre.size == 0:
+                continue
             a, b, c = _stats(pre)
             d, e, f = _stats(post)
             resid.append(
@@ -437,10 +453,14 @@ def _summary(sc, obs, res, s, rows, tdm_path, run_time_s) -> OrbitSummary:
     lo1, hi1 = chi2_bounds(1)
     lo2, hi2 = chi2_bounds(2)
     nis = NisFigures(
-        mean_range=float(res.nis[r_m].mean()) if r_m.any() else math.nan,
-        mean_azel=float(res.nis[~r_m].mean()) if (~r_m).any() else math.nan,
-        inside_95_range=float(np.mean((res.nis[r_m] >= lo1) & (res.nis[r_m] <= hi1))),
-        inside_95_azel=float(np.mean((res.nis[~r_m] >= lo2) & (res.nis[~r_m] <= hi2))),
+        mean_range=float(res.nis[r_m].mean()) if r_m.any() else None,
+        mean_azel=float(res.nis[~r_m].mean()) if (~r_m).any() else None,
+        inside_95_range=float(np.mean((res.nis[r_m] >= lo1) & (res.nis[r_m] <= hi1)))
+        if r_m.any()
+        else None,
+        inside_95_azel=float(np.mean((res.nis[~r_m] >= lo2) & (res.nis[~r_m] <= hi2)))
+        if (~r_m).any()
+        else None,
     )
     reference = None
     if sc.reference is not None:

@@ -11,6 +11,7 @@ import math
 import sys
 from pathlib import Path
 
+from .. import studies
 from ..errors import OutputError, ScenarioError
 from ..products import Event
 from ..products.summary.coast import Damage, LostMessages, ReplaySummary, TdmIntake
@@ -211,10 +212,11 @@ def execute_replay(
     from ..sinks.rerun.coast import blueprint
     from .tdm_replay import is_tdm, load_tdm_capture, reference_truth
 
-    if is_tdm(Path(capture_path)) and _study_named(scenario_path) == "orbit_tracking":
-        from .orbit_tracking import execute_tdm_replay  # issue #14: its own processing
-
-        return execute_tdm_replay(capture_path, scenario_path, out_dir, quiet=quiet, check=check)
+    own = studies.get(_study_named(scenario_path)) if is_tdm(Path(capture_path)) else None
+    if own is not None and own.tdm_replay is not None:  # a study with its own TDM processing
+        return own.load("tdm_replay")(
+            capture_path, scenario_path, out_dir, quiet=quiet, check=check
+        )
     tdm_summary = None
     if is_tdm(Path(capture_path)):
         sc, capture, tdm_summary = load_tdm_capture(

@@ -196,7 +196,7 @@ class ReferenceSolution(ScenarioTable):
     source: Text
     epoch_utc: datetime
     r_eme2000_m: Vector3
-    range_bias_m: dict[str, Bias] = {}
+    range_bias_m: dict[str, Bias] = Field(default_factory=dict)
 
     @field_validator("epoch_utc", mode="before")
     @classmethod

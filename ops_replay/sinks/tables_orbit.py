@@ -26,7 +26,9 @@ N_ORBIT = 12
 
 
 def _utc(t_ns) -> pl.Series:
-    return pl.Series("utc", np.asarray(t_ns, np.int64), dtype=pl.Int64).cast(pl.Datetime("ns", "UTC"))
+    return pl.Series("utc", np.asarray(t_ns, np.int64), dtype=pl.Int64).cast(
+        pl.Datetime("ns", "UTC")
+    )
 
 
 def measurements_frame(p: OrbitProducts) -> pl.DataFrame:
@@ -64,7 +66,9 @@ def states_frame(p: OrbitProducts) -> pl.DataFrame:
         cols[lab] = p.x[:, i]
         cols[f"sigma_{lab}"] = p.sigma[:, i]
     for k, st in enumerate(p.stations):
-        for j, (lab, sc) in enumerate((("range_bias_m", 1.0), ("az_bias_deg", DEG), ("el_bias_deg", DEG))):
+        for j, (lab, sc) in enumerate(
+            (("range_bias_m", 1.0), ("az_bias_deg", DEG), ("el_bias_deg", DEG))
+        ):
             cols[f"{st.name}_{lab}"] = p.x[:, N_ORBIT + 3 * k + j] * sc
             cols[f"{st.name}_sigma_{lab}"] = p.sigma[:, N_ORBIT + 3 * k + j] * sc
     return pl.DataFrame(cols)

@@ -39,9 +39,9 @@ class ResidualStats(SummaryModel):
 
 class PrefitFrom(SummaryModel):
     from_utc: str
-    range_rms_m: float
-    az_rms_deg: float
-    el_rms_deg: float
+    range_rms_m: float | None = Field(description="null: no range measured from then on")
+    az_rms_deg: float | None
+    el_rms_deg: float | None
 
 
 class BiasEstimate(SummaryModel):
@@ -69,10 +69,10 @@ class Empirical(SummaryModel):
 
 
 class NisFigures(SummaryModel):
-    mean_range: float = Field(description="mean NIS of the ranges (χ²(1): 1)")
-    mean_azel: float = Field(description="mean NIS of the az/el pairs (χ²(2): 2)")
-    inside_95_range: float = Field(description="fraction inside the two-sided 95 % χ²(1)")
-    inside_95_azel: float
+    mean_range: float | None = Field(description="mean NIS of the ranges (χ²(1): 1)")
+    mean_azel: float | None = Field(description="mean NIS of the az/el pairs (χ²(2): 2)")
+    inside_95_range: float | None = Field(description="fraction inside the 95 % χ²(1) interval")
+    inside_95_azel: float | None
 
 
 class Reference(SummaryModel):
@@ -84,19 +84,19 @@ class Reference(SummaryModel):
 
 class TermRow(SummaryModel):
     term: str = Field(description="the model term switched off ('none': the full model)")
-    post_std_range_m: float
-    post_std_az_deg: float
-    post_std_el_deg: float
-    prefit_rms_range_m: float = Field(description="pre-fit RMS from report.prefit_from_utc")
-    prefit_rms_az_deg: float
-    prefit_rms_el_deg: float
+    post_std_range_m: float | None = Field(description="null: no such measurement")
+    post_std_az_deg: float | None
+    post_std_el_deg: float | None
+    prefit_rms_range_m: float | None = Field(description="pre-fit RMS from prefit_from_utc")
+    prefit_rms_az_deg: float | None
+    prefit_rms_el_deg: float | None
     max_range_bias_difference_m: float | None = Field(
         description="largest |estimated − reference| range bias (null without a reference)"
     )
     initial_position_difference_m: float | None = Field(
         description="final state propagated back: distance to the reference state"
     )
-    nis_mean: float
+    nis_mean: float | None
 
 
 class OrbitSummary(SummaryModel):

@@ -125,7 +125,8 @@ def summary_markdown(p: OrbitProducts) -> str:
     lines += ["| station | ranges | az/el |", "|---|---|---|"]
     lines += [f"| {c.station} | {c.range} | {c.azel} |" for c in m.per_station]
     lines += ["", "**Residuals** (pre-fit / post-update)", "",
-              "| station | kind | n | pre mean | pre RMS | pre std | post mean | post RMS | post std |",
+              "| station | kind | n | pre mean | pre RMS | pre std | post mean | post RMS "
+              "| post std |",
               "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in s.residuals:
         lines.append(
@@ -133,7 +134,13 @@ def summary_markdown(p: OrbitProducts) -> str:
             f"{r.prefit_rms:.4g} | {r.prefit_std:.4g} | {r.post_mean:.4g} | {r.post_rms:.4g} | "
             f"{r.post_std:.4g} |"
         )
-    lines += ["", "**Biases** (± 3σ)", "", "| station | range m | az deg | el deg |", "|---|---|---|---|"]
+    lines += [
+        "",
+        "**Biases** (± 3σ)",
+        "",
+        "| station | range m | az deg | el deg |",
+        "|---|---|---|---|",
+    ]
     for b in s.biases:
         lines.append(
             f"| {b.station} | {b.range_bias_m:.1f} ± {b.range_bias_3sigma_m:.1f} | "
@@ -147,13 +154,23 @@ def summary_markdown(p: OrbitProducts) -> str:
               "| off | post std range m | az deg | el deg | pre RMS range m | az deg | el deg | "
               "max range-bias diff m | initial position diff m |",
               "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+
+    def g(v, d):
+        return "–" if v is None or v != v else f"{v:.{d}f}"
+
     for t in s.term_table:
-        bd = "–" if t.max_range_bias_difference_m is None else f"{t.max_range_bias_difference_m:.0f}"
-        pd = "–" if t.initial_position_difference_m is None else f"{t.initial_position_difference_m:.0f}"
+        bd = (
+            "–" if t.max_range_bias_difference_m is None else f"{t.max_range_bias_difference_m:.0f}"
+        )
+        pd = (
+            "–"
+            if t.initial_position_difference_m is None
+            else f"{t.initial_position_difference_m:.0f}"
+        )
         lines.append(
-            f"| {t.term} | {t.post_std_range_m:.2f} | {t.post_std_az_deg:.4f} | "
-            f"{t.post_std_el_deg:.4f} | {t.prefit_rms_range_m:.1f} | {t.prefit_rms_az_deg:.4f} | "
-            f"{t.prefit_rms_el_deg:.4f} | {bd} | {pd} |"
+            f"| {t.term} | {g(t.post_std_range_m, 2)} | {g(t.post_std_az_deg, 4)} | "
+            f"{g(t.post_std_el_deg, 4)} | {g(t.prefit_rms_range_m, 1)} | "
+            f"{g(t.prefit_rms_az_deg, 4)} | {g(t.prefit_rms_el_deg, 4)} | {bd} | {pd} |"
         )
     return "\n".join(lines) + "\n"
 
@@ -169,7 +186,9 @@ def station_tab(p: OrbitProducts, k: int, span) -> rrb.Container:
     for kind, unit, want, _, _ in KINDS:
         if not np.any((p.station == k) & (p.kind == want)):
             continue
-        views.append(_ts(f"/residuals/{st.name}/{kind}", f"{st.name} {kind} residuals ({unit})", span))
+        views.append(
+            _ts(f"/residuals/{st.name}/{kind}", f"{st.name} {kind} residuals ({unit})", span)
+        )
     return rrb.Vertical(*views, name=st.name)
 
 
