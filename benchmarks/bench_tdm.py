@@ -106,9 +106,7 @@ def main(argv: list[str] | None = None) -> None:
         def csv_typed():
             return pl.read_csv(
                 csv_path, schema={"keyword": pl.String, "epoch": pl.String, "value": pl.Float64}
-            ).with_columns(
-                pl.col("epoch").str.to_datetime("%Y-%m-%dT%H:%M:%S%.f", time_unit="ns")
-            )
+            ).with_columns(pl.col("epoch").str.to_datetime("%Y-%m-%dT%H:%M:%S%.f", time_unit="ns"))
 
         def csv_text():
             return pl.read_csv(
@@ -129,17 +127,25 @@ def main(argv: list[str] | None = None) -> None:
         t_xml = best(lambda: read_tdm(xml_path), max(1, args.repeat // 2))
         sizes = {p.suffix: p.stat().st_size / 2**20 for p in (kvn_path, xml_path, csv_path)}
 
-    print(f"{args.n} records; files: KVN {sizes['.tdm']:.1f} MiB, XML {sizes['.xml']:.1f} MiB, "
-          f"CSV {sizes['.csv']:.1f} MiB")
+    print(
+        f"{args.n} records; files: KVN {sizes['.tdm']:.1f} MiB, XML {sizes['.xml']:.1f} MiB, "
+        f"CSV {sizes['.csv']:.1f} MiB"
+    )
     print(f"  baseline polars CSV read, epoch → datetime[ns]: {t_csv * 1e3:8.1f} ms")
     print(f"  polars CSV read, epoch kept as text:           {t_csv_text * 1e3:8.1f} ms")
-    print(f"  read_tdm KVN: {t_kvn * 1e3:8.1f} ms  = {t_kvn / t_csv:5.1f}× the baseline "
-          f"({t_kvn / t_csv_text:.1f}× the text-only read)   target ≤ 10×: "
-          f"{'met' if t_kvn <= 10 * t_csv else 'NOT met'}")
-    print(f"  read_tdm XML: {t_xml * 1e3:8.1f} ms  = {t_xml / t_csv:5.1f}× the baseline   "
-          f"target ≤ 2 s: {'met' if t_xml <= 2.0 else 'NOT met'}")
-    print(f"  format_tdm KVN: {t_write_kvn * 1e3:.0f} ms, XML: {t_write_xml * 1e3:.0f} ms "
-          "(one run each)")
+    print(
+        f"  read_tdm KVN: {t_kvn * 1e3:8.1f} ms  = {t_kvn / t_csv:5.1f}× the baseline "
+        f"({t_kvn / t_csv_text:.1f}× the text-only read)   target ≤ 10×: "
+        f"{'met' if t_kvn <= 10 * t_csv else 'NOT met'}"
+    )
+    print(
+        f"  read_tdm XML: {t_xml * 1e3:8.1f} ms  = {t_xml / t_csv:5.1f}× the baseline   "
+        f"target ≤ 2 s: {'met' if t_xml <= 2.0 else 'NOT met'}"
+    )
+    print(
+        f"  format_tdm KVN: {t_write_kvn * 1e3:.0f} ms, XML: {t_write_xml * 1e3:.0f} ms "
+        "(one run each)"
+    )
 
 
 if __name__ == "__main__":

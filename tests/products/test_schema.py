@@ -28,6 +28,7 @@ def test_the_committed_schemas_are_up_to_date() -> None:
 def test_one_schema_per_study_summary_and_for_montecarlo() -> None:
     assert sorted(schema_texts()) == [
         "kalpana1_window.summary.schema.json",
+        "orbit_tracking.summary.schema.json",
         "pslv_coast.montecarlo.schema.json",
         "pslv_coast.summary.schema.json",
         "pslv_window.summary.schema.json",

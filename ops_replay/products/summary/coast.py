@@ -333,9 +333,7 @@ class TdmIntake(SummaryModel):
     reference: str | None = Field(
         default=None, description="--reference OEM: the trajectory the errors are taken against"
     )
-    nav: dict[str, str] = Field(
-        default_factory=dict, description="--nav CHAIN=FILE.oem: telemetry of each chain"
-    )
+    nav: dict[str, str] = Field(description="--nav CHAIN=FILE.oem: telemetry of each chain")
 
 
 class LightTime(SummaryModel):
