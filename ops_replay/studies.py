@@ -36,6 +36,8 @@ class Study:
     montecarlo_summary: str | None = None  # … of montecarlo.json (``ops-replay montecarlo``)
     captures: bool = False  # ``capture``, ``replay`` and ``montecarlo`` accept it (radar
     # tracking and telemetry of a flight)
+    tdm_replay: str | None = None  # ``replay FILE.tdm --scenario S`` of this study runs this
+    # ``execute_tdm_replay(tdm, scenario, out, *, quiet, check) -> exit code`` instead
 
     def load(self, part: str) -> Any:
         """The object a part names (imported now)."""
@@ -96,6 +98,19 @@ _REGISTRY: tuple[Study, ...] = (
         recording="ops_replay.sinks.rerun.pslv_window:write_recording",
         printer="ops_replay.report.pslv_window:print_summary",
         summary="ops_replay.products.summary.window:WindowSummary",
+    ),
+    Study(
+        name="orbit_tracking",
+        title="Orbit tracking from real multi-station data: a TDM of two-way ranges and az/el "
+        "through an EKF with station biases (replay FILE.tdm --scenario S)",
+        scenario="ops_replay.scenario.orbit_tracking:OrbitTrackingScenario",
+        build="ops_replay.pipeline.orbit_tracking:build_products",
+        n_steps="ops_replay.pipeline.orbit_tracking:n_progress_steps",
+        tables="ops_replay.sinks.tables_orbit:write_tables",
+        recording="ops_replay.sinks.rerun.orbit:write_recording",
+        printer="ops_replay.report.orbit:print_summary",
+        summary="ops_replay.products.summary.orbit:OrbitSummary",
+        tdm_replay="ops_replay.pipeline.orbit_tracking:execute_tdm_replay",
     ),
 )
 
