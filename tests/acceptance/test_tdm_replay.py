@@ -68,13 +68,22 @@ def test_tdm_replay_extrapolates_the_exported_telemetry(bundled) -> None:
 
 
 def test_a_bare_tdm_replay_shows_residuals_and_consistency(bundled) -> None:
+    """Tracking data alone: no truth (no error figures, never NaN), the chains extrapolated from
+    the nominal burn-out state, and the filters initialised from it rather than from the
+    telemetry. Their consistency is the MCAP replay's: after the first seconds the
+    initialisation is forgotten, so the pooled NIS means (taken from 30 s after the first
+    update) agree to 1 % (measured: to 1e-3 or better). The ungated polar filter's SHIP_FIJI
+    NIS of ≈ 14 is the degradation at closest approach the scenario documents, in both."""
     s = bundled.summary("tdm_replay_bare")
+    mcap = bundled.summary("replay")
     assert not s["capture"]["has_truth"]
     assert any(n.startswith("nominal:") for n in s["capture"]["chains_missing"])
     assert s["tdm"]["range_is"] == {"SHIP_FIJI": "one_way", "OP1": "one_way"}
+    assert s["filters"].keys() == mcap["filters"].keys()
     for station, by_filter in s["filters"].items():
         for name, fig in by_filter.items():
-            assert fig["samples"] > 1000, (station, name)
+            ref = mcap["filters"][station][name]
+            assert fig["samples"] == ref["samples"], (station, name)
             assert fig["pos_rms_m"] is None  # no truth: no error figures, never NaN
-            assert 0.5 < fig["nis_mean"] < 6.0, (station, name, fig["nis_mean"])
+            assert fig["nis_mean"] == pytest.approx(ref["nis_mean"], rel=0.01), (station, name)
     assert s["light_time"]["SHIP_FIJI"]["max_range_effect_m"] > 10.0  # stated: ≈ 38 m
