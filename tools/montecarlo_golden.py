@@ -12,10 +12,12 @@ tests/test_montecarlo_golden.py checks that the batched reductions reproduce the
 
 import sys
 from pathlib import Path
+
 import numpy as np
-from ops_replay.scenario import load_scenario
+
 from ops_replay.pipeline.montecarlo import run_montecarlo
 from ops_replay.products.summary import summary_json
+from ops_replay.scenario import load_scenario
 
 scen, runs, out = sys.argv[1], int(sys.argv[2]), Path(sys.argv[3])
 series = "--no-series" not in sys.argv[4:]
