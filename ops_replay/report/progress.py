@@ -1,4 +1,5 @@
-"""The progress bar of a run's steps (rich, on stderr)."""
+"""The progress bar of a run's steps, or of a campaign's runs done / total (rich, on stderr),
+and the engine's one line (:func:`say`)."""
 
 from __future__ import annotations
 
@@ -8,24 +9,35 @@ from collections.abc import Callable, Iterator
 
 
 @contextlib.contextmanager
-def progress_bar(total: int, quiet: bool = False) -> Iterator[Callable[[str], None]]:
-    """Yield ``advance(label)``; draws a bar on stderr unless quiet or stderr is not a terminal."""
+def progress_bar(
+    total: int, quiet: bool = False, unit: str | None = None
+) -> Iterator[Callable[..., None]]:
+    """Yield ``advance(label, n=1)``; draws a bar on stderr unless quiet or stderr is not a
+    terminal. With ``unit`` (e.g. ``"runs"``) the bar also shows ``done/total unit``."""
     if quiet or not sys.stderr.isatty():
-        yield lambda _label: None
+        yield lambda _label, _n=1: None
         return
     from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+    from rich.progress import TimeElapsedColumn, TimeRemainingColumn
 
+    columns = [TextColumn("{task.description:<14}"), BarColumn()]
+    if unit is not None:
+        columns += [MofNCompleteColumn(), TextColumn(unit), TimeRemainingColumn()]
     with Progress(
-        TextColumn("{task.description:<14}"),
-        BarColumn(),
+        *columns,
         TimeElapsedColumn(),
         console=Console(stderr=True),
         transient=True,
     ) as prog:
         task = prog.add_task("running", total=total)
 
-        def advance(label: str) -> None:
-            prog.update(task, advance=1, description=label)
+        def advance(label: str, n: int = 1) -> None:
+            prog.update(task, advance=n, description=label)
 
         yield advance
+
+
+def say(line: str) -> None:
+    """One line of what the command is doing (the engine it runs on) on stderr."""
+    print(line, file=sys.stderr, flush=True)
