@@ -80,6 +80,26 @@ def _scenario_args(cmd: argparse.ArgumentParser, *, out: bool = True) -> None:
     cmd.add_argument("--quiet", action="store_true", help="print nothing but errors")
 
 
+def _engine_args(cmd: argparse.ArgumentParser) -> None:
+    """--workers N / --scheduler ADDRESS: where a campaign's work runs (issue #15)."""
+    where = cmd.add_mutually_exclusive_group()
+    where.add_argument(
+        "--workers",
+        type=_positive,
+        default=None,
+        metavar="N",
+        help="size of the local dask cluster (127.0.0.1 only; default: one per core); 1: the "
+        "serial path in this process",
+    )
+    where.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="run on the existing dask cluster whose scheduler is at ADDRESS "
+        "(e.g. tcp://127.0.0.1:8786)",
+    )
+
+
 def _load(args: argparse.Namespace, command: str):
     """The scenario a command runs, with --seed applied; only PSLV coast scenarios for the
     commands other than ``run``."""
@@ -115,6 +135,7 @@ def build_parser() -> argparse.ArgumentParser:
         "run", help="simulate and analyse a scenario; write the recording, tables and summary"
     )
     _scenario_args(run)
+    _engine_args(run)
     viewer = run.add_mutually_exclusive_group()
     viewer.add_argument(
         "--spawn",
@@ -151,11 +172,43 @@ def build_parser() -> argparse.ArgumentParser:
         "--runs", type=_positive, default=100, metavar="N", help="number of runs (default: 100)"
     )
     mc.add_argument(
+        "--batch-runs",
+        type=_positive,
+        default=None,
+        metavar="B",
+        help="runs per batch (the memory of a worker; default: 50); the figures do not depend on it",
+    )
+    _engine_args(mc)
+    mc.add_argument(
         "--check",
         action="store_true",
         help="check the scenario's [expect_montecarlo] bounds; exit 1 if violated",
     )
     mc.set_defaults(handler=_cmd_montecarlo)
+
+    sw = commands.add_parser(
+        "sweep",
+        help="run a scenario (and its Monte Carlo) for every combination of swept values; "
+        "write one table and one recording of the figures against them",
+    )
+    _scenario_args(sw)
+    sw.add_argument(
+        "--over",
+        action="append",
+        required=True,
+        metavar="KEY=V1,V2,...",
+        help="a scenario key (dotted, e.g. tracking.sigma_az_mrad) and its values; repeatable: "
+        "every combination runs",
+    )
+    sw.add_argument(
+        "--runs",
+        type=_positive,
+        default=None,
+        metavar="N",
+        help="also a Monte Carlo of N runs per combination (pslv_coast scenarios)",
+    )
+    _engine_args(sw)
+    sw.set_defaults(handler=_cmd_sweep)
 
     cap = commands.add_parser(
         "capture", help="write what the range would log during a scenario (MCAP)"
@@ -323,7 +376,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     scenario = _load(args, "run")
     viewer = "spawn" if args.spawn else "serve" if args.serve else None
 
-    from ops_replay.pipeline import execute
+    from ops_replay.pipeline import engine, execute
+
+    # a study over many days (the launch window) solves them on the engine; a coast run keeps
+    # its fork pool
+    engine.set_defaults(args.workers, args.scheduler, quiet=args.quiet)
 
     return execute(
         scenario,
@@ -340,7 +397,29 @@ def _cmd_montecarlo(args: argparse.Namespace) -> int:
     from ops_replay.pipeline.montecarlo import execute
 
     return execute(
-        scenario, out_dir=Path(args.out), runs=args.runs, quiet=args.quiet, check=args.check
+        scenario,
+        out_dir=Path(args.out),
+        runs=args.runs,
+        quiet=args.quiet,
+        check=args.check,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        batch_runs=args.batch_runs,
+    )
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from ops_replay.pipeline.sweep import execute_sweep
+
+    return execute_sweep(
+        args.scenario,
+        args.over,
+        out_dir=Path(args.out),
+        seed=args.seed,
+        runs=args.runs,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        quiet=args.quiet,
     )
 
 

@@ -199,7 +199,7 @@ def test_a_monte_carlo_with_a_non_finite_figure_writes_nothing(monkeypatch, tmp_
     from ops_replay.scenario import DEFAULT_SCENARIO_PATH, load_scenario
 
     sc = load_scenario(DEFAULT_SCENARIO_PATH)
-    real = mc.run_montecarlo
+    real = mc.run_campaign
 
     def poisoned(*args, **kwargs):
         p = real(*args, **kwargs)
@@ -209,7 +209,7 @@ def test_a_monte_carlo_with_a_non_finite_figure_writes_nothing(monkeypatch, tmp_
         bad["filters"][station][name]["nis_mean"] = float("nan")
         return dc_replace(p, summary=type(p.summary).model_validate(bad))
 
-    monkeypatch.setattr(mc, "run_montecarlo", poisoned)
+    monkeypatch.setattr(mc, "run_campaign", poisoned)
     with pytest.raises(ScenarioError, match=r"non-finite number for filters\..*nis_mean"):
-        mc.execute(sc, tmp_path, runs=2, quiet=True)
+        mc.execute(sc, tmp_path, runs=2, quiet=True, workers=1)
     assert not list(tmp_path.rglob("*.json")) and not list(tmp_path.rglob("*.rrd"))

@@ -157,13 +157,15 @@ class DaskEngine:
             from distributed import LocalCluster
 
             n = workers or default_workers()
-            dashboard = None if _no_bokeh() else "127.0.0.1:0"
             self._cluster = LocalCluster(
                 n_workers=n,
                 threads_per_worker=1,
                 processes=True,
                 host="127.0.0.1",
-                dashboard_address=dashboard,
+                # the scheduler's HTTP server (the dashboard with bokeh; /health, /metrics
+                # without) on loopback and a free port: never 0.0.0.0:8787
+                dashboard_address="127.0.0.1:0",
+                worker_dashboard_address="127.0.0.1:0",
                 silence_logs=logging.ERROR,
                 # One worker process per core already: no worker forks a pool of its own.
                 env={"OPS_REPLAY_WORKERS": "1"},
@@ -178,6 +180,9 @@ class DaskEngine:
         self._no_worker_since: float | None = None
 
     def _dashboard_on(self) -> bool:
+        """The dashboard is there with bokeh (without, the HTTP server serves /health only)."""
+        if _no_bokeh():
+            return False
         try:
             return bool(self.client.scheduler_info(n_workers=0).get("services", {}).get("dashboard"))
         except Exception:  # an older scheduler without the services entry
@@ -197,7 +202,11 @@ class DaskEngine:
         from distributed import wait
 
         while True:
-            done, _ = wait(handles, timeout=POLL_S, return_when="FIRST_COMPLETED")
+            try:
+                with self.client.as_current():
+                    done, _ = wait(handles, timeout=POLL_S, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                done = set()
             if done:
                 self._no_worker_since = None
                 return [h for h in handles if h in done]
@@ -282,9 +291,30 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
+_DEFAULTS: dict[str, Any] = {"workers": None, "scheduler": None, "quiet": False}
+
+
+def set_defaults(workers: int | None, scheduler: str | None, quiet: bool = False) -> None:
+    """The command line's ``--workers`` / ``--scheduler`` for the studies that open the engine
+    themselves (the launch window's per-day work inside ``run``)."""
+    _DEFAULTS.update(workers=workers, scheduler=scheduler, quiet=quiet)
+
+
+def study_engine():
+    """The engine of a study inside ``run``, from :func:`set_defaults` (its line on stderr
+    unless quiet)."""
+    from ..report.progress import say
+
+    return open_engine(
+        _DEFAULTS["workers"], _DEFAULTS["scheduler"], say=None if _DEFAULTS["quiet"] else say
+    )
+
+
 @contextlib.contextmanager
 def open_engine(
-    workers: int | None = None, scheduler: str | None = None, say: Callable[[str], None] | None = None
+    workers: int | None = None,
+    scheduler: str | None = None,
+    say: Callable[[str], None] | None = None,
 ) -> Iterator[SerialEngine | DaskEngine]:
     """The engine a command asked for: ``--scheduler`` an existing cluster, ``--workers 1``
     (or a one-core machine) the serial path, else a LocalCluster of ``workers`` (default:

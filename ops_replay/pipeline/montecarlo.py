@@ -50,8 +50,9 @@ from .tracking import (
     run_filters,
 )
 
-DEFAULT_BATCH_RUNS = 10
-"""Runs per batch: ≈ 40 MB of filter arrays a batch on the default scenario."""
+DEFAULT_BATCH_RUNS = 50
+"""Runs per batch: the per-step loop of the filters costs the same for 1 run or 50 (numpy call
+overhead), the arrays ≈ 4 MB a run on the default scenario (≈ 0.2 GB a batch)."""
 DEFAULT_CHUNK_RUNS = 500
 """Runs per TRAJEX initialisation chunk (its cost barely depends on the count)."""
 MAX_RUNS = 1_000_000
@@ -603,7 +604,7 @@ def execute(
     check: bool = False,
     workers: int | None = None,
     scheduler: str | None = None,
-    batch_runs: int = DEFAULT_BATCH_RUNS,
+    batch_runs: int | None = None,
 ) -> int:
     from ..report.montecarlo import print_summary
     from ..report.progress import progress_bar, say
@@ -627,7 +628,7 @@ def execute(
                 sc,
                 runs,
                 engine=engine,
-                batch_runs=batch_runs,
+                batch_runs=batch_runs or DEFAULT_BATCH_RUNS,
                 progress=lambda k: advance("runs", k),
                 ctx=ctx,
             )
