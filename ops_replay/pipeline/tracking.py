@@ -824,6 +824,8 @@ def parallel_map(func, tasks: list, cost=None) -> list:
     import os
 
     workers = int(os.environ.get("OPS_REPLAY_WORKERS", "0")) or min(os.cpu_count() or 1, 4)
+    if mp.current_process().daemon:  # a campaign engine's worker (issue #15): it is the pool
+        workers = 1
     if len(tasks) < 2 or workers < 2 or "fork" not in mp.get_all_start_methods():
         return [func(t) for t in tasks]
     # Longest first (the EKF on the longest pass), so the workers finish together. The tasks
