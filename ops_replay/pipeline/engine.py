@@ -189,8 +189,14 @@ class DaskEngine:
             return False
 
     def share(self, obj: Any) -> Any:
-        """``obj`` on every worker once (not once per task)."""
-        return self.client.scatter(obj, broadcast=True, hash=False)
+        """``obj`` as a task's result, moved to each worker that needs it once (not once per
+        task). A task, not ``scatter``: data scattered to a worker that dies is lost with the
+        tasks that need it, while a task's result is computed again from its spec."""
+        import dask.config
+
+        # the one object a campaign ships on purpose (its context, ≈ 20 MB): not a warning
+        with dask.config.set({"distributed.admin.large-graph-warning-threshold": "1GB"}):
+            return self.client.submit(_identity, obj, pure=False, key=f"shared-{_uid()}")
 
     def submit(self, func: Callable[..., Any], *args: Any, label: str = "") -> Any:
         return self.client.submit(func, *args, pure=False, key=f"{label or func.__name__}-{_uid()}")
@@ -252,6 +258,10 @@ class DaskEngine:
         if self._cluster is not None:
             with contextlib.suppress(Exception):
                 self._cluster.close(timeout=10)
+
+
+def _identity(obj: Any) -> Any:
+    return obj
 
 
 def _not_done(handles: list[Any], what: Callable[[Any], str]) -> str:

@@ -81,7 +81,7 @@ def _fmt(v: object) -> str:
 
 
 def _markdown(p: SweepProducts) -> str:
-    figs = list(p.figures)[:8]
+    figs = sorted(p.figures, key=lambda f: ".filters." not in f)[:8]  # the filters' first
     head = ["combination", *p.keys, *figs]
     lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for i, row in enumerate(p.values[:MAX_TABLE_ROWS]):
