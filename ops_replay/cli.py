@@ -176,7 +176,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=_positive,
         default=None,
         metavar="B",
-        help="runs per batch (the memory of a worker; default: 50); the figures do not depend on it",
+        help="runs per batch (a worker's memory; default: 50); the figures do not depend on it",
     )
     _engine_args(mc)
     mc.add_argument(

@@ -143,9 +143,7 @@ class DaskEngine:
         self._scheduler_given = scheduler
         if scheduler is not None:
             try:
-                self.client = Client(
-                    scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False
-                )
+                self.client = Client(scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
             except (OSError, TimeoutError, ValueError) as err:
                 raise CampaignError(
                     f"--scheduler {scheduler}: cannot reach a dask scheduler there within "
@@ -184,7 +182,9 @@ class DaskEngine:
         if _no_bokeh():
             return False
         try:
-            return bool(self.client.scheduler_info(n_workers=0).get("services", {}).get("dashboard"))
+            return bool(
+                self.client.scheduler_info(n_workers=0).get("services", {}).get("dashboard")
+            )
         except Exception:  # an older scheduler without the services entry
             return False
 

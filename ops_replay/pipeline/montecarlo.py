@@ -380,9 +380,7 @@ def _phase_figures(fs: FilterSums) -> dict:
         "vel_rms_m_s": _rms(ph["vel_rms_m_s"]) if truth else None,
         "nis_mean": _mean(ph["nis_mean"]),
         "nees_pos_mean": (
-            (float(nees[0] / nees[1]) if nees[1] else float("nan"))
-            if accepted and truth
-            else None
+            (float(nees[0] / nees[1]) if nees[1] else float("nan")) if accepted and truth else None
         ),
         "rejected": fs.phase_rejected,
     }
@@ -421,9 +419,7 @@ def finish(ctx_sc: Scenario, merged: dict[tuple[str, str], FilterSums], n_runs: 
             "nees_pos": per_step_consistency(*fs.per_step["nees_pos"], 3, n_runs),
         }
         if fs.has_nees:
-            cons["nees"] = per_step_consistency(
-                *fs.per_step["nees"], fs.meta["dof_state"], n_runs
-            )
+            cons["nees"] = per_step_consistency(*fs.per_step["nees"], fs.meta["dof_state"], n_runs)
         stats["consistency"] = {
             k: {"dof": c.dof, "bounds": [c.lower, c.upper], "frac_inside": c.frac_inside}
             for k, c in cons.items()

@@ -82,9 +82,7 @@ def parse_over(items: list[str]) -> list[tuple[str, list[Any]]]:
             raise SweepError(f"--over {key}: the key is given twice")
         parts = text.split(",")
         if len(parts) > MAX_VALUES:
-            raise SweepError(
-                f"--over {key}: {len(parts):,} values; at most {MAX_VALUES:,} per key"
-            )
+            raise SweepError(f"--over {key}: {len(parts):,} values; at most {MAX_VALUES:,} per key")
         values = [_value(key, p) for p in parts]
         if len(set(map(repr, values))) != len(values):
             raise SweepError(f"--over {key}: a value is given twice ({text!r})")
@@ -126,9 +124,7 @@ def _locate(data: Any, key: str) -> tuple[Any, str | int]:
         elif isinstance(node, dict):
             if part not in node:
                 known = ", ".join(sorted(node)[:12])
-                raise SweepError(
-                    f"--over {key}: not a key of the scenario ({here} has {known})"
-                )
+                raise SweepError(f"--over {key}: not a key of the scenario ({here} has {known})")
             index = part
         else:
             raise SweepError(f"--over {key}: {here} is a value, not a table")
@@ -200,7 +196,11 @@ def select(numbers: dict[str, float | None], patterns: tuple[str, ...] | None) -
 
 def _null_leaves(tree: Any, prefix: str = "") -> list[str]:
     if isinstance(tree, dict):
-        return [k for key, v in tree.items() for k in _null_leaves(v, f"{prefix}.{key}" if prefix else key)]
+        return [
+            k
+            for key, v in tree.items()
+            for k in _null_leaves(v, f"{prefix}.{key}" if prefix else key)
+        ]
     return [prefix] if tree is None else []
 
 
@@ -269,9 +269,7 @@ def execute_sweep(
     columns = sorted({k for r in rows for k in r})
     figures = {c: np.array([_num(r.get(c)) for r in rows]) for c in columns}
     info = run_info(first, 0)
-    products = SweepProducts(
-        info, tuple(keys), tuple(tuple(c) for c, _ in combos), figures, runs
-    )
+    products = SweepProducts(info, tuple(keys), tuple(tuple(c) for c, _ in combos), figures, runs)
     try:
         table = write_sweep_table(products, table_dir)
         write_recording(products, rrd_path)

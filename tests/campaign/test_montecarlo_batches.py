@@ -152,8 +152,7 @@ def test_peak_memory_does_not_grow_with_the_runs(tmp_path):
     for n in (50, 200):
         peaks[n], _ = _peak_tree_rss([*base, "--runs", str(n)])
     assert peaks[200] <= 1.10 * peaks[50], peaks
-    assert json.loads((tmp_path / "campaign_short_pass" / "montecarlo.json").read_text())[
-        "runs"
-    ] == 200
-
-
+    assert (
+        json.loads((tmp_path / "campaign_short_pass" / "montecarlo.json").read_text())["runs"]
+        == 200
+    )

@@ -61,7 +61,11 @@ def send_all(rec: rr.RecordingStream, p: SweepProducts) -> None:
     index = [rr.TimeColumn(COMBINATION, sequence=seq)]
     for i in _numeric_keys(p):
         entity = f"{ROOT}/over/{_slug(p.keys[i])}"
-        rec.log(entity, rr.SeriesLines(names=[p.keys[i]], colors=[style.FALLBACK_COLORS[0]]), static=True)
+        rec.log(
+            entity,
+            rr.SeriesLines(names=[p.keys[i]], colors=[style.FALLBACK_COLORS[0]]),
+            static=True,
+        )
         vals = np.array([float(r[i]) for r in p.values])
         rec.send_columns(entity, indexes=index, columns=rr.Scalars.columns(scalars=vals))
     for group, series in _groups(p).items():
