@@ -36,6 +36,8 @@ class Study:
     montecarlo_summary: str | None = None  # … of montecarlo.json (``ops-replay montecarlo``)
     captures: bool = False  # ``capture``, ``replay`` and ``montecarlo`` accept it (radar
     # tracking and telemetry of a flight)
+    sweep_figures: tuple[str, ...] | None = None  # ``sweep``'s key figures of a run: glob
+    # patterns on the dotted keys of summary.json's numbers (None: every number)
     tdm_replay: str | None = None  # ``replay FILE.tdm --scenario S`` of this study runs this
     # ``execute_tdm_replay(tdm, scenario, out, *, quiet, check) -> exit code`` instead
 
@@ -74,6 +76,17 @@ _REGISTRY: tuple[Study, ...] = (
         summary="ops_replay.products.summary.coast:CoastSummary",
         montecarlo_summary="ops_replay.products.summary.montecarlo:MonteCarloSummary",
         captures=True,
+        sweep_figures=(
+            "filters.*.*.pos_rms_m",
+            "filters.*.*.vel_rms_m_s",
+            "filters.*.*.nis_mean",
+            "filters.*.*.nees_pos_mean",
+            "filters.*.*.los_rms_m",
+            "filters.*.*.cross_rms_m",
+            "filters.*.*.inside_3sigma.*",
+            "extrapolation_by_chain.*.*.err_at_end_m",
+            "truth.end.alt_m",
+        ),
     ),
     Study(
         name="kalpana1_window",

@@ -39,21 +39,8 @@ MAX_COMBINATIONS = 10_000
 MAX_VALUES = 1_000
 MAX_CAMPAIGN_RUNS = 1_000_000
 
-# The key figures of each study's run (summary.json) and Monte Carlo (montecarlo.json):
-# glob patterns on the dotted keys of their numbers; a study not listed keeps every number.
-RUN_FIGURES = {
-    "pslv_coast": (
-        "filters.*.*.pos_rms_m",
-        "filters.*.*.vel_rms_m_s",
-        "filters.*.*.nis_mean",
-        "filters.*.*.nees_pos_mean",
-        "filters.*.*.los_rms_m",
-        "filters.*.*.cross_rms_m",
-        "filters.*.*.inside_3sigma.*",
-        "extrapolation_by_chain.*.*.err_at_end_m",
-        "truth.end.alt_m",
-    ),
-}
+# The key figures of a Monte Carlo (montecarlo.json), as glob patterns on the dotted keys of its
+# numbers; a run's are its study's (``sweep_figures`` in the registry).
 MC_FIGURES = (
     "filters.*.*.pos_rms_m",
     "filters.*.*.vel_rms_m_s",
@@ -212,7 +199,7 @@ def run_figures(sc) -> dict[str, float | None]:
     summary = products.summary.model_dump()
     numbers: dict[str, float | None] = dict(flat_numbers(summary))
     numbers |= {k: None for k in _null_leaves(summary)}
-    return select(numbers, RUN_FIGURES.get(sc.study))
+    return select(numbers, study.sweep_figures)
 
 
 def execute_sweep(

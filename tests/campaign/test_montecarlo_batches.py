@@ -76,6 +76,16 @@ def test_batches_reproduce_the_golden_file_of_the_code_before_them():
     assert seen == set(series.files)
 
 
+@pytest.mark.slow  # ≈ 25 s: 20 runs of the flight to separation
+def test_batches_reproduce_the_golden_file_with_a_burn():
+    """The figures pooled after PS4 ignition (``after_ignition``) too."""
+    path = DEFAULT_SCENARIO_PATH.parent / "pslv_c25_to_separation.toml"
+    p = mc.run_campaign(load_scenario(path), 20, batch_runs=7, chunk_runs=14)
+    got = json.loads(summary_json(p.summary))
+    want = json.loads((GOLDEN / "montecarlo_separation_n20.json").read_text())
+    assert compare(got, want) == []
+
+
 @pytest.fixture(scope="module")
 def short():
     sc = load_scenario(SHORT)
