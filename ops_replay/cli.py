@@ -135,7 +135,6 @@ def build_parser() -> argparse.ArgumentParser:
         "run", help="simulate and analyse a scenario; write the recording, tables and summary"
     )
     _scenario_args(run)
-    _engine_args(run)
     viewer = run.add_mutually_exclusive_group()
     viewer.add_argument(
         "--spawn",
@@ -376,11 +375,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     scenario = _load(args, "run")
     viewer = "spawn" if args.spawn else "serve" if args.serve else None
 
-    from ops_replay.pipeline import engine, execute
-
-    # a study over many days (the launch window) solves them on the engine; a coast run keeps
-    # its fork pool
-    engine.set_defaults(args.workers, args.scheduler, quiet=args.quiet)
+    from ops_replay.pipeline import execute
 
     return execute(
         scenario,

@@ -301,25 +301,6 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-_DEFAULTS: dict[str, Any] = {"workers": None, "scheduler": None, "quiet": False}
-
-
-def set_defaults(workers: int | None, scheduler: str | None, quiet: bool = False) -> None:
-    """The command line's ``--workers`` / ``--scheduler`` for the studies that open the engine
-    themselves (the launch window's per-day work inside ``run``)."""
-    _DEFAULTS.update(workers=workers, scheduler=scheduler, quiet=quiet)
-
-
-def study_engine():
-    """The engine of a study inside ``run``, from :func:`set_defaults` (its line on stderr
-    unless quiet)."""
-    from ..report.progress import say
-
-    return open_engine(
-        _DEFAULTS["workers"], _DEFAULTS["scheduler"], say=None if _DEFAULTS["quiet"] else say
-    )
-
-
 @contextlib.contextmanager
 def open_engine(
     workers: int | None = None,
