@@ -396,3 +396,22 @@ def montecarlo(station: str, filter_name: str, stat: str | None = None) -> str:
     """Per-step mean of ``stat`` (NIS, NEES_POS, NEES) over the runs, with its bounds; or
     (POS_RMS_M) the RMS position error over the runs with the filter's √(mean tr P_pos)."""
     return _join(f"{MONTECARLO}/{station}/{filter_name}", stat)
+
+
+# --- Sweeps (issue #15) ------------------------------------------------------------------------
+
+
+SWEEP = "/sweep"
+
+
+def sweep_over(key_slug: str) -> str:
+    """The swept values of one key, per combination."""
+    return f"{SWEEP}/over/{key_slug}"
+
+
+def sweep_figures(group_slug: str) -> str:
+    """One group of key figures, per combination."""
+    return f"{SWEEP}/figures/{group_slug}"
+
+
+SWEEP_TABLE = f"{SWEEP}/table"

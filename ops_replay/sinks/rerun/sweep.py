@@ -24,13 +24,12 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from ...products.sweep import SweepProducts, figure_group
-from . import review, style
+from . import paths, review, style
 from .stream import new_stream, recording_writer
 
 __all__ = ["COMBINATION", "blueprint", "send_all", "write_recording"]
 
 COMBINATION = "combination"
-ROOT = "/sweep"
 MAX_TABLE_ROWS = 200
 
 
@@ -60,7 +59,7 @@ def send_all(rec: rr.RecordingStream, p: SweepProducts) -> None:
     seq = np.arange(p.combinations)
     index = [rr.TimeColumn(COMBINATION, sequence=seq)]
     for i in _numeric_keys(p):
-        entity = f"{ROOT}/over/{_slug(p.keys[i])}"
+        entity = paths.sweep_over(_slug(p.keys[i]))
         rec.log(
             entity,
             rr.SeriesLines(names=[p.keys[i]], colors=[style.FALLBACK_COLORS[0]]),
@@ -69,13 +68,15 @@ def send_all(rec: rr.RecordingStream, p: SweepProducts) -> None:
         vals = np.array([float(r[i]) for r in p.values])
         rec.send_columns(entity, indexes=index, columns=rr.Scalars.columns(scalars=vals))
     for group, series in _groups(p).items():
-        entity = f"{ROOT}/figures/{_slug(group)}"
+        entity = paths.sweep_figures(_slug(group))
         names = [s for s, _ in series]
         colors = [style.STATION_PALETTE[k % len(style.STATION_PALETTE)] for k in range(len(names))]
         rec.log(entity, rr.SeriesLines(names=names, colors=colors), static=True)
         vals = np.stack([a for _, a in series], -1)
         rec.send_columns(entity, indexes=index, columns=rr.Scalars.columns(scalars=vals))
-    rec.log(f"{ROOT}/table", rr.TextDocument(_markdown(p), media_type="text/markdown"), static=True)
+    rec.log(
+        paths.SWEEP_TABLE, rr.TextDocument(_markdown(p), media_type="text/markdown"), static=True
+    )
 
 
 def _fmt(v: object) -> str:
@@ -106,7 +107,7 @@ def blueprint(p: SweepProducts) -> rrb.Blueprint:
     runs = f", Monte Carlo of {p.runs} runs each" if p.runs else ""
     figures = [
         rrb.TimeSeriesView(
-            origin=f"{ROOT}/figures/{_slug(group)}",
+            origin=paths.sweep_figures(_slug(group)),
             name=f"{group} against combination of {what}",
             axis_x=_axis(p),
             plot_legend=rrb.PlotLegend(visible=len(series) > 1),
@@ -115,7 +116,7 @@ def blueprint(p: SweepProducts) -> rrb.Blueprint:
     ]
     values = [
         rrb.TimeSeriesView(
-            origin=f"{ROOT}/over/{_slug(p.keys[i])}",
+            origin=paths.sweep_over(_slug(p.keys[i])),
             name=f"swept value {p.keys[i]} per combination",
             axis_x=_axis(p),
             plot_legend=rrb.PlotLegend(visible=False),
@@ -125,7 +126,7 @@ def blueprint(p: SweepProducts) -> rrb.Blueprint:
     tabs = [rrb.Grid(*figures, name=f"figures ({p.combinations} combinations{runs})")]
     if values:
         tabs.append(rrb.Vertical(*values, name="swept values"))
-    tabs.append(rrb.TextDocumentView(origin=f"{ROOT}/table", name="table"))
+    tabs.append(rrb.TextDocumentView(origin=paths.SWEEP_TABLE, name="table"))
     return rrb.Blueprint(
         rrb.Tabs(*tabs, active_tab=0),
         rrb.TimePanel(timeline=COMBINATION, state="collapsed", play_state="paused"),
