@@ -111,6 +111,9 @@ class FilterResult:
     postfit: np.ndarray  # (N, 2) z − h(x⁺)
     prefit_sigma: np.ndarray  # (N, 2) √diag S
     postfit_sigma: np.ndarray  # (N, 2) √diag(H P⁺ Hᵀ)
+    # (N, 2) σ of the post-update residual z − h(x⁺) ≈ (I − H K) ν = R S⁻¹ ν: √diag(R S⁻¹ R)
+    # (= √diag(R − H P⁺ Hᵀ) for the optimal gain)
+    postfit_residual_sigma: np.ndarray
     nis: np.ndarray  # (N,)
     dof: np.ndarray  # (N,) 1 or 2
     elevation_rad: np.ndarray  # (N,) geometric elevation
@@ -189,6 +192,7 @@ def run_filter(obs: Observations, s: FilterSetup) -> FilterResult:
     post = np.full((n_meas, 2), np.nan)
     pre_s = np.full((n_meas, 2), np.nan)
     post_s = np.full((n_meas, 2), np.nan)
+    post_res_s = np.full((n_meas, 2), np.nan)
     nis = np.empty(n_meas)
     dof = np.empty(n_meas, dtype=np.int64)
     elev = np.empty(n_meas)
@@ -228,13 +232,15 @@ def run_filter(obs: Observations, s: FilterSetup) -> FilterResult:
         )
         hx, big_h, el = _predict(x, ks, kind, t_k, s)
         y = _residual(z, hx, kind)
-        up = joseph_update(x, p, z, np.diag(r_diag), big_h, y=y)
+        big_r = np.diag(r_diag)
+        up = joseph_update(x, p, z, big_r, big_h, y=y)
         x, p = up.x, up.P
         hx2, big_h2, _ = _predict(x, ks, kind, t_k, s)
         pre[k, :m] = y
         pre_s[k, :m] = np.sqrt(np.diag(up.S))
         post[k, :m] = _residual(z, hx2, kind)
         post_s[k, :m] = np.sqrt(np.maximum(np.diag(big_h2 @ p @ big_h2.T), 0.0))
+        post_res_s[k, :m] = np.sqrt(np.diag(big_r @ np.linalg.solve(up.S, big_r)))
         nis[k] = float(up.nis)
         dof[k] = m
         elev[k] = el
@@ -248,4 +254,4 @@ def run_filter(obs: Observations, s: FilterSetup) -> FilterResult:
                 f"{run} consecutive measurements (measurements {first}–{k}, station "
                 f"{s.stations[ks].name})"
             )
-    return FilterResult(pre, post, pre_s, post_s, nis, dof, elev, xs, sig, x, p, t_prev)
+    return FilterResult(pre, post, pre_s, post_s, post_res_s, nis, dof, elev, xs, sig, x, p, t_prev)

@@ -358,6 +358,7 @@ def build_products(sc, progress=None, tdm=None, tdm_path: Path | None = None) ->
         postfit=res.postfit,
         prefit_sigma=res.prefit_sigma,
         postfit_sigma=res.postfit_sigma,
+        postfit_residual_sigma=res.postfit_residual_sigma,
         nis=res.nis,
         dof=res.dof,
         elevation_rad=res.elevation_rad,

@@ -26,7 +26,10 @@ class OrbitProducts:
 
     Measurement rows (time order): ``t_ns`` reception UTC, ``station`` index, ``kind``
     (0 range, 1 az/el), ``z`` (N, 2) measured (m; rad), ``prefit``/``postfit`` (N, 2)
-    residuals z − h(x⁻) / z − h(x⁺), their σ (√S, √(H P⁺ Hᵀ)), ``nis`` and its ``dof``,
+    residuals z − h(x⁻) / z − h(x⁺), ``prefit_sigma`` the σ of the pre-fit residual (√S),
+    ``postfit_sigma`` that of the post-update prediction (√(H P⁺ Hᵀ)),
+    ``postfit_residual_sigma`` that of the post-update residual (√(R S⁻¹ R)), ``nis`` and
+    its ``dof``,
     ``elevation_rad``; ``x``/``sigma`` (N, n) the posterior state and its σ after each
     update. ``trajectory_t_ns``/``trajectory_eme2000_m``: the final estimate propagated over
     the arc; ``station_eme2000_m`` (T, S, 3) the stations on the same instants.
@@ -43,6 +46,7 @@ class OrbitProducts:
     postfit: np.ndarray = field(repr=False)
     prefit_sigma: np.ndarray = field(repr=False)
     postfit_sigma: np.ndarray = field(repr=False)
+    postfit_residual_sigma: np.ndarray = field(repr=False)
     nis: np.ndarray = field(repr=False)
     dof: np.ndarray = field(repr=False)
     elevation_rad: np.ndarray = field(repr=False)

@@ -2,7 +2,9 @@
 
 - ``measurements.parquet``: one row per measurement (time order): ``utc``, ``station``,
   ``kind`` (range / azel), measured ``range_m`` or ``az_deg``/``el_deg``, the pre-fit and
-  post-update residuals (``prefit_*``, ``post_*``: m, deg) and their σ, ``nis``, ``dof``,
+  post-update residuals (``prefit_*``, ``post_*``: m, deg), the σ of the pre-fit residual
+  (``prefit_sigma_*`` = √S), of the post-update prediction (``post_sigma_*`` = √(H P⁺ Hᵀ))
+  and of the post-update residual (``post_residual_sigma_*`` = √(R S⁻¹ R)), ``nis``, ``dof``,
   ``elevation_deg`` (geometric);
 - ``states.parquet``: the posterior after each update: ``utc``, position/velocity (EME2000,
   m, m/s) with σ, the empirical acceleration and its drift, every station bias with its σ;
@@ -51,6 +53,8 @@ def measurements_frame(p: OrbitProducts) -> pl.DataFrame:
             "prefit_sigma_2": p.prefit_sigma[:, 1] * DEG,
             "post_sigma_1": p.postfit_sigma[:, 0] * scale[:, 0],
             "post_sigma_2": p.postfit_sigma[:, 1] * DEG,
+            "post_residual_sigma_1": p.postfit_residual_sigma[:, 0] * scale[:, 0],
+            "post_residual_sigma_2": p.postfit_residual_sigma[:, 1] * DEG,
             "nis": p.nis,
             "dof": p.dof,
             "elevation_deg": p.elevation_rad * DEG,
