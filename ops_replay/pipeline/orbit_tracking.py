@@ -286,6 +286,22 @@ def _term_row(term, sc, obs, res, s) -> TermRow:
     )
 
 
+def _term_off(term: str, sc, obs: Observations) -> TermRow:
+    """The per-term row of the arc rerun with ``term`` switched off (no divergence stop); a
+    term off can break the filter (the integrator, a singular matrix): the row says so."""
+    from ..core.orbit_dynamics import PropagationError
+
+    s_off = setup(sc, obs, off=term)
+    try:
+        r_off = run_filter(obs, replace(s_off, diverge_count=10**9))
+    except (PropagationError, np.linalg.LinAlgError):
+        return TermRow(term=term, post_std_range_m=None, post_std_az_deg=None,
+                       post_std_el_deg=None, prefit_rms_range_m=None, prefit_rms_az_deg=None,
+                       prefit_rms_el_deg=None, max_range_bias_difference_m=None,
+                       initial_position_difference_m=None, nis_mean=None)  # fmt: skip
+    return _term_row(term, sc, obs, r_off, s_off)
+
+
 def _ref_distance(sc, s: FilterSetup, x_back: np.ndarray) -> float:
     ref = sc.reference
     t_ref = (utc_ns(ref.epoch_utc) - s.epoch_ns) / NS_PER_S
@@ -317,26 +333,14 @@ def build_products(sc, progress=None, tdm=None, tdm_path: Path | None = None) ->
         progress("filter")
     rows = [_term_row("none", sc, obs, res, s)]
     if sc.report.term_table:
-        for term in TERMS:
-            if not getattr(sc.model, term):
-                continue
-            s_off = setup(sc, obs, off=term)
-            try:
-                r_off = run_filter(obs, replace(s_off, diverge_count=10**9))
-                rows.append(_term_row(term, sc, obs, r_off, s_off))
-            except Exception as err:  # a term off can break the filter: the table says so
-                from ..core.orbit_dynamics import PropagationError
+        terms = [t for t in TERMS if getattr(sc.model, t)]
+        # The reruns are independent: spread over the cores by the forked workers of
+        # parallel_map (OPS_REPLAY_WORKERS=1: serial), each the same numbers as serially.
+        from .tracking import parallel_map
 
-                if not isinstance(err, PropagationError | np.linalg.LinAlgError):
-                    raise
-                rows.append(
-                    TermRow(term=term, post_std_range_m=None, post_std_az_deg=None,
-                            post_std_el_deg=None, prefit_rms_range_m=None,
-                            prefit_rms_az_deg=None, prefit_rms_el_deg=None,
-                            max_range_bias_difference_m=None,
-                            initial_position_difference_m=None, nis_mean=None)
-                )  # fmt: skip
-            if progress:
+        rows += parallel_map(lambda term: _term_off(term, sc, obs), terms, cost=lambda _: 1.0)
+        if progress:
+            for term in terms:
                 progress(f"without {term}")
     summary = _summary(sc, obs, res, s, rows, tdm_path, time.perf_counter() - started)
     traj_t, traj_r, st_r = _trajectory(res, s, obs)
