@@ -2,15 +2,27 @@
 against its χ² bounds, the bias estimates with 3σ, the orbit in 3-D with the stations, the
 passes, and a summary document.
 
-Timelines: ``arc_time`` (duration since the initial epoch; the blueprint's) and ``utc``.
-Entities: ``/residuals/<station>/<kind>/{prefit,post,+3σ,−3σ}``, ``/nis/<kind>``,
-``/biases/<station>/<kind>``, ``/orbit/…`` (EME2000, km), ``/passes/<station>``,
-``/summary``.
+One timeline, ``utc`` (timestamp: clock time; every view's time axis is a UTC span), and no
+relative one beside it: a view's time-axis range (``rrb.TimeAxis``) is one range, applied to
+whichever timeline the time panel selects (Rerun 0.41 has no range per timeline), so on a
+duration timeline every plot would open on an empty window decades away.
+Entities: ``/residuals/<station>/<kind>/{prefit,post}/{residual,plus3sigma,minus3sigma}``
+(the pre-fit residual z − h(x⁻) with ±3√S, the post-update residual z − h(x⁺) with ±3σ of
+itself, √(R S⁻¹ R)), ``/nis/<kind>``, ``/biases/<station>/<kind>``, ``/orbit/…`` (EME2000,
+km), ``/passes/<station>``, ``/summary``.
+
+Residual views: one row per kind (range, az, el) in a station's tab, the pre-fit view on the
+left and the post-update view on the right on the same axes; the y range of both is set by
+:func:`residual_half_range` from the converged filter, and a title says how many pre-fit
+points lie outside it (the start of the arc or of a pass, before the filter has converged)
+and when.
 """
 
 from __future__ import annotations
 
 import math
+from datetime import UTC as _TZ_UTC
+from datetime import datetime
 
 import numpy as np
 import rerun as rr
@@ -18,12 +30,11 @@ import rerun.blueprint as rrb
 
 from ...core.kalman import chi2_bounds
 from ...products.orbit_tracking import OrbitProducts
-from .stream import new_stream, recording_writer, send_properties, send_recording_name
-from .style import time_axis
+from .stream import UTC, new_stream, recording_writer, send_properties, send_recording_name
+from .style import legend_corner, lighter, time_axis
 
-__all__ = ["blueprint", "write_recording"]
+__all__ = ["blueprint", "residual_half_range", "write_recording"]
 
-ARC = "arc_time"
 DEG = 180.0 / math.pi
 N_ORBIT = 12
 KINDS = (("range", "m", 0, 0, 1.0), ("az", "deg", 1, 0, DEG), ("el", "deg", 1, 1, DEG))
@@ -32,32 +43,77 @@ POST = (40, 110, 220)
 BOUND = (150, 150, 150)
 STATION_COLORS = [(230, 80, 80), (80, 180, 80), (80, 120, 230), (220, 170, 40), (170, 80, 200),
                   (40, 190, 190), (200, 100, 40), (120, 120, 120)]  # fmt: skip
+PRE_BOUND = "±3σ = ±3√S"
+POST_BOUND = "±3σ = ±3√(R S⁻¹ R)"
+PAD_S = 300.0  # time axes: this much either side of the data
+SIGMA_MARGIN = 2.0  # residual y range: this × the converged pre-fit 3σ
+POST_MARGIN = 1.1  # … and at least this × the largest post-update residual
 
 
-def _cols(p: OrbitProducts, t_ns: np.ndarray) -> list[rr.TimeColumn]:
-    t0 = np.int64(p.info.liftoff_utc_ns)
-    return [
-        rr.TimeColumn(ARC, duration=(t_ns - t0).astype("timedelta64[ns]")),
-        rr.TimeColumn("utc", timestamp=t_ns.astype("datetime64[ns]")),
-    ]
+def _cols(t_ns: np.ndarray) -> list[rr.TimeColumn]:
+    return [rr.TimeColumn(UTC, timestamp=t_ns.astype("datetime64[ns]"))]
 
 
-def _points(rec, entity, p, t_ns, v, name, color, radius=2.5):
+def _points(rec, entity, t_ns, v, name, color, radius=2.5):
     rec.log(entity, rr.SeriesPoints(names=[name], colors=[color], marker_sizes=[radius]),
             static=True)  # fmt: skip
     if len(v):
-        rec.send_columns(entity, indexes=_cols(p, t_ns), columns=rr.Scalars.columns(scalars=v))
+        rec.send_columns(entity, indexes=_cols(t_ns), columns=rr.Scalars.columns(scalars=v))
 
 
-def _lines(rec, entity, p, t_ns, v, name, color):
+def _lines(rec, entity, t_ns, v, name, color):
     rec.log(entity, rr.SeriesLines(names=[name], colors=[color], widths=[1.0]), static=True)
     if len(v):
-        rec.send_columns(entity, indexes=_cols(p, t_ns), columns=rr.Scalars.columns(scalars=v))
+        rec.send_columns(entity, indexes=_cols(t_ns), columns=rr.Scalars.columns(scalars=v))
 
 
-def _span_s(p: OrbitProducts) -> tuple[float, float]:
-    t0 = p.info.liftoff_utc_ns
-    return ((int(p.t_ns[0]) - t0) / 1e9 - 300.0, (int(p.t_ns[-1]) - t0) / 1e9 + 300.0)
+def _utc_span_s(t_ns: np.ndarray) -> tuple[float, float]:
+    """The span of ``t_ns`` on the ``utc`` timeline (seconds since 1970), padded."""
+    return (int(t_ns.min()) / 1e9 - PAD_S, int(t_ns.max()) / 1e9 + PAD_S)
+
+
+def _hhmm(t_ns: int) -> str:
+    return datetime.fromtimestamp(int(t_ns) // 1_000_000_000, tz=_TZ_UTC).strftime("%H:%M")
+
+
+def _nice_up(x: float) -> float:
+    """The smallest 1, 1.5, 2, 2.5, 3, 4, 5, 6 or 8 × 10ⁿ not below ``x`` (> 0)."""
+    e = 10.0 ** math.floor(math.log10(x))
+    return next(m * e for m in (1, 1.5, 2, 2.5, 3, 4, 5, 6, 8, 10) if m * e >= x * (1 - 1e-12))
+
+
+def residual_half_range(sigma3_pre: np.ndarray, post: np.ndarray) -> float:
+    """The y half-range of a station's residual views of one kind (pre-fit and post-update
+    alike, so the two read on the same scale), in the units drawn.
+
+    Rule: ``SIGMA_MARGIN`` (2) × the *converged* pre-fit 3σ — the median of the pre-fit 3σ
+    (3√S) over the view's measurements: the start transient (hundreds of km at the first
+    measurement of the arc) and the first measurements of a pass after a gap are a minority
+    of the points, so the median is the level the envelope settles to — and never less than
+    ``POST_MARGIN`` (1.1) × the largest post-update residual, so that no post-update residual
+    is off scale; rounded up to 1, 1.5, 2, 2.5, 3, 4, 5, 6 or 8 × 10ⁿ. The pre-fit points
+    beyond it (the unconverged ones) are off scale: the view's title counts them and says when
+    (:func:`off_scale_note`); their values are in ``measurements.parquet`` and in the
+    summary's statistics.
+    """
+    level = SIGMA_MARGIN * float(np.median(sigma3_pre)) if sigma3_pre.size else 0.0
+    top = POST_MARGIN * float(np.max(np.abs(post))) if post.size else 0.0
+    return _nice_up(max(level, top, 1e-12))
+
+
+def _fmt(v: float) -> str:
+    return f"{v:g}"
+
+
+def _residual_view_data(p: OrbitProducts, k: int, want: int, c: int, scale: float):
+    m = (p.station == k) & (p.kind == want)
+    return (
+        p.t_ns[m],
+        p.prefit[m, c] * scale,
+        3 * p.prefit_sigma[m, c] * scale,
+        p.postfit[m, c] * scale,
+        3 * p.postfit_residual_sigma[m, c] * scale,
+    )
 
 
 def send_all(rec: rr.RecordingStream, p: OrbitProducts) -> None:
@@ -66,34 +122,36 @@ def send_all(rec: rr.RecordingStream, p: OrbitProducts) -> None:
     for k, st in enumerate(p.stations):
         col = STATION_COLORS[k % len(STATION_COLORS)]
         for kind, unit, want, c, scale in KINDS:
-            m = (p.station == k) & (p.kind == want)
-            t = p.t_ns[m]
+            t, pre, s3, post, ps3 = _residual_view_data(p, k, want, c, scale)
             base = f"/residuals/{st.name}/{kind}"
-            _points(rec, f"{base}/prefit", p, t, p.prefit[m, c] * scale, f"pre-fit ({unit})", PRE)
-            _points(rec, f"{base}/post", p, t, p.postfit[m, c] * scale, f"post-update ({unit})",
-                    POST)  # fmt: skip
-            _lines(rec, f"{base}/plus3sigma", p, t, 3 * p.prefit_sigma[m, c] * scale,
-                   "+3σ pre-fit", BOUND)  # fmt: skip
-            _lines(rec, f"{base}/minus3sigma", p, t, -3 * p.prefit_sigma[m, c] * scale,
-                   "−3σ pre-fit", BOUND)  # fmt: skip
-            _lines(rec, f"/biases/{st.name}/{kind}/estimate", p, p.t_ns,
-                   p.x[:, N_ORBIT + 3 * k + KINDS.index((kind, unit, want, c, scale))] * scale,
-                   f"{kind} bias ({unit})", col)  # fmt: skip
+            _points(rec, f"{base}/prefit/residual", t, pre,
+                    f"pre-fit residual ({unit})", PRE)  # fmt: skip
+            _lines(rec, f"{base}/prefit/plus3sigma", t, s3, PRE_BOUND, lighter(PRE))
+            _lines(rec, f"{base}/prefit/minus3sigma", t, -s3, PRE_BOUND, lighter(PRE))
+            _points(rec, f"{base}/post/residual", t, post,
+                    f"post-update residual ({unit})", POST)  # fmt: skip
+            _lines(rec, f"{base}/post/plus3sigma", t, ps3, POST_BOUND, lighter(POST))
+            _lines(rec, f"{base}/post/minus3sigma", t, -ps3, POST_BOUND, lighter(POST))
             j = N_ORBIT + 3 * k + [x[0] for x in KINDS].index(kind)
             est, sig = p.x[:, j] * scale, p.sigma[:, j] * scale
-            _lines(rec, f"/biases/{st.name}/{kind}/plus3sigma", p, p.t_ns, est + 3 * sig,
-                   "+3σ", BOUND)  # fmt: skip
-            _lines(rec, f"/biases/{st.name}/{kind}/minus3sigma", p, p.t_ns, est - 3 * sig,
-                   "−3σ", BOUND)  # fmt: skip
+            _lines(rec, f"/biases/{st.name}/{kind}/estimate", p.t_ns, est,
+                   f"{kind} bias ({unit})", col)  # fmt: skip
+            _lines(rec, f"/biases/{st.name}/{kind}/plus3sigma", p.t_ns, est + 3 * sig,
+                   "± 3σ", BOUND)  # fmt: skip
+            _lines(rec, f"/biases/{st.name}/{kind}/minus3sigma", p.t_ns, est - 3 * sig,
+                   "± 3σ", BOUND)  # fmt: skip
         m = p.station == k
-        _points(rec, f"/passes/{st.name}", p, p.t_ns[m], p.elevation_rad[m] * DEG,
+        _points(rec, f"/passes/{st.name}", p.t_ns[m], p.elevation_rad[m] * DEG,
                 f"{st.name} elevation (deg)", col)  # fmt: skip
     for dof, label in ((1, "range"), (2, "azel")):
         m = p.dof == dof
         lo, hi = chi2_bounds(dof)
-        _points(rec, f"/nis/{label}/nis", p, p.t_ns[m], p.nis[m], f"NIS ({label}, χ²({dof}))", PRE)
-        _lines(rec, f"/nis/{label}/upper", p, p.t_ns[m], np.full(m.sum(), hi), "95 % upper", BOUND)
-        _lines(rec, f"/nis/{label}/lower", p, p.t_ns[m], np.full(m.sum(), lo), "95 % lower", BOUND)
+        what = "a range" if dof == 1 else "an az/el pair"
+        _points(rec, f"/nis/{label}/nis", p.t_ns[m], p.nis[m], f"NIS of {what}", PRE)
+        _lines(rec, f"/nis/{label}/upper", p.t_ns[m], np.full(m.sum(), hi),
+               f"χ²({dof}) 97.5 % point ({hi:.3g})", BOUND)  # fmt: skip
+        _lines(rec, f"/nis/{label}/lower", p.t_ns[m], np.full(m.sum(), lo),
+               f"χ²({dof}) 2.5 % point ({lo:.2g})", BOUND)  # fmt: skip
     # 3-D, EME2000 in km
     km = p.trajectory_eme2000_m / 1e3
     rec.log("/orbit/trajectory", rr.LineStrips3D([km], colors=[POST], radii=[40.0]), static=True)
@@ -101,7 +159,7 @@ def send_all(rec: rr.RecordingStream, p: OrbitProducts) -> None:
             colors=[(60, 90, 140)], fill_mode="solid"), static=True)  # fmt: skip
     rec.send_columns(
         "/orbit/satellite",
-        indexes=_cols(p, p.trajectory_t_ns),
+        indexes=_cols(p.trajectory_t_ns),
         columns=rr.Points3D.columns(positions=km, radii=np.full(len(km), 300.0)),
     )
     for k, st in enumerate(p.stations):
@@ -110,7 +168,7 @@ def send_all(rec: rr.RecordingStream, p: OrbitProducts) -> None:
             static=True)  # fmt: skip
         rec.send_columns(
             f"/orbit/stations/{st.name}",
-            indexes=_cols(p, p.trajectory_t_ns),
+            indexes=_cols(p.trajectory_t_ns),
             columns=rr.Points3D.columns(positions=p.station_eme2000_m[:, k] / 1e3),
         )
     rec.log("/summary", rr.TextDocument(summary_markdown(p), media_type="text/markdown"),
@@ -175,32 +233,88 @@ def summary_markdown(p: OrbitProducts) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _ts(origin: str, name: str, span) -> rrb.TimeSeriesView:
+def _ts(origin: str, name: str, span, *, axis_y=None, corner=None) -> rrb.TimeSeriesView:
+    legend = rrb.PlotLegend(visible=True, corner=corner) if corner else rrb.PlotLegend(visible=True)
+    extra = {} if axis_y is None else {"axis_y": axis_y}
     return rrb.TimeSeriesView(origin=origin, name=name, axis_x=time_axis(span),
-                              plot_legend=rrb.PlotLegend(visible=True))  # fmt: skip
+                              plot_legend=legend, **extra)  # fmt: skip
 
 
-def station_tab(p: OrbitProducts, k: int, span) -> rrb.Container:
+def off_scale_note(t_ns: np.ndarray, pre: np.ndarray, sigma3: np.ndarray, half: float) -> str:
+    """The title's note on the pre-fit residuals beyond ±``half``: ``""`` when none, else how
+    many and when (UTC, the first three times), those whose own 3σ is beyond ``half`` too
+    (the filter not yet converged: the start of the arc or of a pass) told from the others."""
+    out = np.abs(pre) > half
+    if not out.any():
+        return ""
+
+    def when(sel) -> str:
+        times = sorted({_hhmm(t) for t in t_ns[sel]})
+        return ", ".join(times[:3]) + (", …" if len(times) > 3 else "")
+
+    early = out & (sigma3 > half)
+    late = out & ~early
+    parts = []
+    if early.any():
+        parts.append(f"{int(early.sum())} unconverged off scale: {when(early)} UTC")
+    if late.any():
+        parts.append(f"{int(late.sum())} off scale: {when(late)} UTC")
+    return " · " + "; ".join(parts)
+
+
+def _corner(t_ns, ys, half, span) -> str:
+    t_s = t_ns / 1e9
+    return legend_corner([(t_s, np.clip(y, -half, half)) for y in ys], span)
+
+
+def station_tab(p: OrbitProducts, k: int) -> rrb.Container:
+    """One row per kind the station measured: the pre-fit residuals with ±3√S (left), the
+    post-update residuals with ±3√(R S⁻¹ R) (right), on the same axes: the station's own
+    span in UTC and the y range of :func:`residual_half_range`."""
     st = p.stations[k]
-    views = []
-    for kind, unit, want, _, _ in KINDS:
-        if not np.any((p.station == k) & (p.kind == want)):
+    span = _utc_span_s(p.t_ns[p.station == k])
+    rows = []
+    for kind, unit, want, c, scale in KINDS:
+        t, pre, s3, post, ps3 = _residual_view_data(p, k, want, c, scale)
+        if not t.size:
             continue
-        views.append(
-            _ts(f"/residuals/{st.name}/{kind}", f"{st.name} {kind} residuals ({unit})", span)
-        )
-    return rrb.Vertical(*views, name=st.name)
+        half = residual_half_range(s3, post)
+        y_axis = rrb.ScalarAxis(range=(-half, half))
+        base = f"/residuals/{st.name}/{kind}"
+        scale_txt = f"y ±{_fmt(half)} {unit}"
+        rows.append(
+            rrb.Horizontal(
+                _ts(f"{base}/prefit",
+                    f"{st.name} {kind}: pre-fit residual z − h(x⁻) ± 3σ ({scale_txt})"
+                    f"{off_scale_note(t, pre, s3, half)}",
+                    span, axis_y=y_axis, corner=_corner(t, (pre, s3, -s3), half, span)),
+                _ts(f"{base}/post",
+                    f"{st.name} {kind}: post-update residual z − h(x⁺) ± 3σ ({scale_txt})",
+                    span, axis_y=y_axis, corner=_corner(t, (post, ps3, -ps3), half, span)),
+            )
+        )  # fmt: skip
+    return rrb.Vertical(*rows, name=st.name)
+
+
+def _nis_view(p: OrbitProducts, dof: int, span) -> rrb.TimeSeriesView:
+    m = p.dof == dof
+    lo, hi = chi2_bounds(dof)
+    t = p.t_ns[m]
+    corner = legend_corner(
+        [(t / 1e9, p.nis[m]), (t / 1e9, np.full(t.size, hi)), (t / 1e9, np.full(t.size, lo))],
+        span,
+    )
+    what, label = ("range", "range") if dof == 1 else ("az/el pair", "azel")
+    return _ts(f"/nis/{label}", f"NIS of each {what} against the two-sided 95 % χ²({dof}) bounds",
+               span, corner=corner)  # fmt: skip
 
 
 def blueprint(p: OrbitProducts) -> rrb.Blueprint:
-    span = _span_s(p)
-    residuals = rrb.Tabs(*[station_tab(p, k, span) for k in range(len(p.stations))],
-                         name="Residuals")  # fmt: skip
-    nis = rrb.Vertical(
-        *[_ts(f"/nis/{lab}", f"NIS {lab} against the 95 % χ² bounds", span)
-          for dof, lab in ((1, "range"), (2, "azel")) if np.any(p.dof == dof)],
-        name="NIS",
-    )  # fmt: skip
+    span = _utc_span_s(p.t_ns)
+    measured = [k for k in range(len(p.stations)) if np.any(p.station == k)]
+    residuals = rrb.Tabs(*[station_tab(p, k) for k in measured], name="Residuals")
+    nis = rrb.Vertical(*[_nis_view(p, dof, span) for dof in (1, 2) if np.any(p.dof == dof)],
+                       name="NIS")  # fmt: skip
     biases = rrb.Tabs(
         *[
             rrb.Vertical(
@@ -217,7 +331,7 @@ def blueprint(p: OrbitProducts) -> rrb.Blueprint:
     summary = rrb.TextDocumentView(origin="/summary", name="Summary")
     return rrb.Blueprint(
         rrb.Tabs(summary, residuals, nis, biases, orbit, passes, active_tab=1),
-        rrb.TimePanel(timeline=ARC, state="collapsed", play_state="paused"),
+        rrb.TimePanel(timeline=UTC, state="collapsed", play_state="paused"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.BlueprintPanel(state="collapsed"),
     )
