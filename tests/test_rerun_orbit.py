@@ -34,3 +34,13 @@ def test_off_scale_note_counts_and_times():
     assert "2 unconverged off scale: 03:00, 03:01 UTC" in note  # their own 3σ off scale too
     assert "1 off scale: 03:04 UTC" in note  # an outlier of a converged filter, told apart
     assert off_scale_note(t, np.zeros(5), s3, 150.0) == ""
+
+
+def test_sigma_lines_break_between_passes():
+    from ops_replay.sinks.rerun.orbit import _gaps_broken
+
+    # two passes at a 4-min cadence, the first with a 20-min hole (not a gap between passes)
+    t = T0 + MIN * np.array([0, 4, 8, 28, 32, 300, 304, 308])
+    t_b, v_b = _gaps_broken(t, np.arange(8.0))
+    assert t_b.size == 9 and np.isnan(v_b[5]) and t[4] < t_b[5] < t[5]  # one break, mid-gap
+    assert np.array_equal(np.delete(v_b, 5), np.arange(8.0))

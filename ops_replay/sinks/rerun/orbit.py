@@ -48,6 +48,8 @@ POST_BOUND = "±3σ = ±3√(R S⁻¹ R)"
 PAD_S = 300.0  # time axes: this much either side of the data
 SIGMA_MARGIN = 2.0  # residual y range: this × the converged pre-fit 3σ
 POST_MARGIN = 1.1  # … and at least this × the largest post-update residual
+GAP_FACTOR = 3.0  # ±3σ lines break over a gap longer than this × the median spacing …
+GAP_MIN_S = 1800.0  # … and than this (a gap between passes, not a sparser cadence)
 
 
 def _cols(t_ns: np.ndarray) -> list[rr.TimeColumn]:
@@ -65,6 +67,29 @@ def _lines(rec, entity, t_ns, v, name, color):
     rec.log(entity, rr.SeriesLines(names=[name], colors=[color], widths=[1.0]), static=True)
     if len(v):
         rec.send_columns(entity, indexes=_cols(t_ns), columns=rr.Scalars.columns(scalars=v))
+
+
+def _band(rec, base, t_ns, sigma3, name, color):
+    """``base/plus3sigma`` and ``base/minus3sigma`` (one legend entry: the same name), each
+    line broken over the gaps between passes (:func:`_gaps_broken`)."""
+    t_b, s_b = _gaps_broken(t_ns, sigma3)
+    _lines(rec, f"{base}/plus3sigma", t_b, s_b, name, color)
+    _lines(rec, f"{base}/minus3sigma", t_b, -s_b, name, color)
+
+
+def _gaps_broken(t_ns: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(t_ns, v)`` with a NaN (a break in a drawn line, Rerun 0.41) in the middle of every
+    gap longer than ``GAP_FACTOR`` × the median spacing and ``GAP_MIN_S``: a ±3σ line is not
+    drawn across the hours between two passes, where the filter has no measurement of the
+    kind."""
+    if t_ns.size < 3:
+        return t_ns, v
+    dt = np.diff(t_ns)
+    at = np.flatnonzero(dt > max(GAP_FACTOR * float(np.median(dt)), GAP_MIN_S * 1e9))
+    if not at.size:
+        return t_ns, v
+    mid = t_ns[at] + dt[at] // 2
+    return np.insert(t_ns, at + 1, mid), np.insert(v.astype(float), at + 1, np.nan)
 
 
 def _utc_span_s(t_ns: np.ndarray) -> tuple[float, float]:
@@ -126,12 +151,10 @@ def send_all(rec: rr.RecordingStream, p: OrbitProducts) -> None:
             base = f"/residuals/{st.name}/{kind}"
             _points(rec, f"{base}/prefit/residual", t, pre,
                     f"pre-fit residual ({unit})", PRE)  # fmt: skip
-            _lines(rec, f"{base}/prefit/plus3sigma", t, s3, PRE_BOUND, lighter(PRE))
-            _lines(rec, f"{base}/prefit/minus3sigma", t, -s3, PRE_BOUND, lighter(PRE))
+            _band(rec, f"{base}/prefit", t, s3, PRE_BOUND, lighter(PRE))
             _points(rec, f"{base}/post/residual", t, post,
                     f"post-update residual ({unit})", POST)  # fmt: skip
-            _lines(rec, f"{base}/post/plus3sigma", t, ps3, POST_BOUND, lighter(POST))
-            _lines(rec, f"{base}/post/minus3sigma", t, -ps3, POST_BOUND, lighter(POST))
+            _band(rec, f"{base}/post", t, ps3, POST_BOUND, lighter(POST))
             j = N_ORBIT + 3 * k + [x[0] for x in KINDS].index(kind)
             est, sig = p.x[:, j] * scale, p.sigma[:, j] * scale
             _lines(rec, f"/biases/{st.name}/{kind}/estimate", p.t_ns, est,
