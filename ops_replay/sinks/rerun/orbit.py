@@ -30,6 +30,7 @@ import rerun.blueprint as rrb
 
 from ...core.kalman import chi2_bounds
 from ...products.orbit_tracking import OrbitProducts
+from . import paths
 from .stream import UTC, new_stream, recording_writer, send_properties, send_recording_name
 from .style import legend_corner, lighter, time_axis
 
@@ -148,7 +149,7 @@ def send_all(rec: rr.RecordingStream, p: OrbitProducts) -> None:
         col = STATION_COLORS[k % len(STATION_COLORS)]
         for kind, unit, want, c, scale in KINDS:
             t, pre, s3, post, ps3 = _residual_view_data(p, k, want, c, scale)
-            base = f"/residuals/{st.name}/{kind}"
+            base = paths.residuals(st.name, kind)
             _points(rec, f"{base}/prefit/residual", t, pre,
                     f"pre-fit residual ({unit})", PRE)  # fmt: skip
             _band(rec, f"{base}/prefit", t, s3, PRE_BOUND, lighter(PRE))
@@ -157,44 +158,44 @@ def send_all(rec: rr.RecordingStream, p: OrbitProducts) -> None:
             _band(rec, f"{base}/post", t, ps3, POST_BOUND, lighter(POST))
             j = N_ORBIT + 3 * k + [x[0] for x in KINDS].index(kind)
             est, sig = p.x[:, j] * scale, p.sigma[:, j] * scale
-            _lines(rec, f"/biases/{st.name}/{kind}/estimate", p.t_ns, est,
+            _lines(rec, paths.bias(st.name, kind, "estimate"), p.t_ns, est,
                    f"{kind} bias ({unit})", col)  # fmt: skip
-            _lines(rec, f"/biases/{st.name}/{kind}/plus3sigma", p.t_ns, est + 3 * sig,
+            _lines(rec, paths.bias(st.name, kind, "plus3sigma"), p.t_ns, est + 3 * sig,
                    "± 3σ", BOUND)  # fmt: skip
-            _lines(rec, f"/biases/{st.name}/{kind}/minus3sigma", p.t_ns, est - 3 * sig,
+            _lines(rec, paths.bias(st.name, kind, "minus3sigma"), p.t_ns, est - 3 * sig,
                    "± 3σ", BOUND)  # fmt: skip
         m = p.station == k
-        _points(rec, f"/passes/{st.name}", p.t_ns[m], p.elevation_rad[m] * DEG,
+        _points(rec, paths.passes(st.name), p.t_ns[m], p.elevation_rad[m] * DEG,
                 f"{st.name} elevation (deg)", col)  # fmt: skip
     for dof, label in ((1, "range"), (2, "azel")):
         m = p.dof == dof
         lo, hi = chi2_bounds(dof)
         what = "a range" if dof == 1 else "an az/el pair"
-        _points(rec, f"/nis/{label}/nis", p.t_ns[m], p.nis[m], f"NIS of {what}", PRE)
-        _lines(rec, f"/nis/{label}/upper", p.t_ns[m], np.full(m.sum(), hi),
+        _points(rec, paths.nis(label, "nis"), p.t_ns[m], p.nis[m], f"NIS of {what}", PRE)
+        _lines(rec, paths.nis(label, "upper"), p.t_ns[m], np.full(m.sum(), hi),
                f"χ²({dof}) 97.5 % point ({hi:.3g})", BOUND)  # fmt: skip
-        _lines(rec, f"/nis/{label}/lower", p.t_ns[m], np.full(m.sum(), lo),
+        _lines(rec, paths.nis(label, "lower"), p.t_ns[m], np.full(m.sum(), lo),
                f"χ²({dof}) 2.5 % point ({lo:.2g})", BOUND)  # fmt: skip
     # 3-D, EME2000 in km
     km = p.trajectory_eme2000_m / 1e3
-    rec.log("/orbit/trajectory", rr.LineStrips3D([km], colors=[POST], radii=[40.0]), static=True)
-    rec.log("/orbit/earth", rr.Ellipsoids3D(half_sizes=[[6378.137, 6378.137, 6356.752]],
+    rec.log(paths.ORBIT_TRAJECTORY, rr.LineStrips3D([km], colors=[POST], radii=[40.0]), static=True)
+    rec.log(paths.ORBIT_EARTH, rr.Ellipsoids3D(half_sizes=[[6378.137, 6378.137, 6356.752]],
             colors=[(60, 90, 140)], fill_mode="solid"), static=True)  # fmt: skip
     rec.send_columns(
-        "/orbit/satellite",
+        paths.ORBIT_SATELLITE,
         indexes=_cols(p.trajectory_t_ns),
         columns=rr.Points3D.columns(positions=km, radii=np.full(len(km), 300.0)),
     )
     for k, st in enumerate(p.stations):
-        rec.log(f"/orbit/stations/{st.name}", rr.Points3D.from_fields(
+        rec.log(paths.orbit_station(st.name), rr.Points3D.from_fields(
             colors=[STATION_COLORS[k % len(STATION_COLORS)]], radii=[250.0], labels=[st.name]),
             static=True)  # fmt: skip
         rec.send_columns(
-            f"/orbit/stations/{st.name}",
+            paths.orbit_station(st.name),
             indexes=_cols(p.trajectory_t_ns),
             columns=rr.Points3D.columns(positions=p.station_eme2000_m[:, k] / 1e3),
         )
-    rec.log("/summary", rr.TextDocument(summary_markdown(p), media_type="text/markdown"),
+    rec.log(paths.ORBIT_SUMMARY, rr.TextDocument(summary_markdown(p), media_type="text/markdown"),
             static=True)  # fmt: skip
 
 
@@ -303,7 +304,7 @@ def station_tab(p: OrbitProducts, k: int) -> rrb.Container:
             continue
         half = residual_half_range(s3, post)
         y_axis = rrb.ScalarAxis(range=(-half, half))
-        base = f"/residuals/{st.name}/{kind}"
+        base = paths.residuals(st.name, kind)
         scale_txt = f"y ±{_fmt(half)} {unit}"
         rows.append(
             rrb.Horizontal(
@@ -328,7 +329,7 @@ def _nis_view(p: OrbitProducts, dof: int, span) -> rrb.TimeSeriesView:
         span,
     )
     what, label = ("range", "range") if dof == 1 else ("az/el pair", "azel")
-    return _ts(f"/nis/{label}", f"NIS of each {what} against the two-sided 95 % χ²({dof}) bounds",
+    return _ts(paths.nis(label), f"NIS of each {what} against the two-sided 95 % χ²({dof}) bounds",
                span, corner=corner)  # fmt: skip
 
 
@@ -341,7 +342,7 @@ def blueprint(p: OrbitProducts) -> rrb.Blueprint:
     biases = rrb.Tabs(
         *[
             rrb.Vertical(
-                *[_ts(f"/biases/{st.name}/{kind}", f"{st.name} {kind} bias ({unit}) ± 3σ", span)
+                *[_ts(paths.bias(st.name, kind), f"{st.name} {kind} bias ({unit}) ± 3σ", span)
                   for kind, unit, *_ in KINDS],
                 name=st.name,
             )
@@ -349,9 +350,9 @@ def blueprint(p: OrbitProducts) -> rrb.Blueprint:
         ],
         name="Biases",
     )  # fmt: skip
-    orbit = rrb.Spatial3DView(origin="/orbit", name="Orbit and stations (EME2000, km)")
-    passes = _ts("/passes", "Passes: elevation of each measurement (deg)", span)
-    summary = rrb.TextDocumentView(origin="/summary", name="Summary")
+    orbit = rrb.Spatial3DView(origin=paths.ORBIT, name="Orbit and stations (EME2000, km)")
+    passes = _ts(paths.PASSES, "Passes: elevation of each measurement (deg)", span)
+    summary = rrb.TextDocumentView(origin=paths.ORBIT_SUMMARY, name="Summary")
     return rrb.Blueprint(
         rrb.Tabs(summary, residuals, nis, biases, orbit, passes, active_tab=1),
         rrb.TimePanel(timeline=UTC, state="collapsed", play_state="paused"),

@@ -415,3 +415,39 @@ def sweep_figures(group_slug: str) -> str:
 
 
 SWEEP_TABLE = f"{SWEEP}/table"
+
+
+# --- Orbit tracking (issue #14) ----------------------------------------------------------------
+
+
+ORBIT = "/orbit"
+ORBIT_TRAJECTORY = f"{ORBIT}/trajectory"
+ORBIT_EARTH = f"{ORBIT}/earth"
+ORBIT_SATELLITE = f"{ORBIT}/satellite"
+ORBIT_SUMMARY = "/summary"
+PASSES = "/passes"
+NIS = "/nis"
+RESIDUALS = "/residuals"
+BIASES = "/biases"
+
+
+def orbit_station(station: str) -> str:
+    return f"{ORBIT}/stations/{station}"
+
+
+def passes(station: str) -> str:
+    return f"{PASSES}/{station}"
+
+
+def nis(label: str, leaf: str | None = None) -> str:
+    """NIS of one measurement kind (``leaf``: nis, upper, lower)."""
+    return _join(f"{NIS}/{label}", leaf)
+
+
+def residuals(station: str, kind: str) -> str:
+    return f"{RESIDUALS}/{station}/{kind}"
+
+
+def bias(station: str, kind: str, leaf: str | None = None) -> str:
+    """A station's bias estimate of one kind (``leaf``: estimate, plus3sigma, minus3sigma)."""
+    return _join(f"{BIASES}/{station}/{kind}", leaf)
