@@ -149,7 +149,7 @@ def send_all(rec: rr.RecordingStream, p: OrbitProducts) -> None:
         col = STATION_COLORS[k % len(STATION_COLORS)]
         for kind, unit, want, c, scale in KINDS:
             t, pre, s3, post, ps3 = _residual_view_data(p, k, want, c, scale)
-            base = paths.residuals(st.name, kind)
+            base = paths.orbit_residuals(st.name, kind)
             _points(rec, f"{base}/prefit/residual", t, pre,
                     f"pre-fit residual ({unit})", PRE)  # fmt: skip
             _band(rec, f"{base}/prefit", t, s3, PRE_BOUND, lighter(PRE))
@@ -158,23 +158,23 @@ def send_all(rec: rr.RecordingStream, p: OrbitProducts) -> None:
             _band(rec, f"{base}/post", t, ps3, POST_BOUND, lighter(POST))
             j = N_ORBIT + 3 * k + [x[0] for x in KINDS].index(kind)
             est, sig = p.x[:, j] * scale, p.sigma[:, j] * scale
-            _lines(rec, paths.bias(st.name, kind, "estimate"), p.t_ns, est,
+            _lines(rec, paths.orbit_bias(st.name, kind, "estimate"), p.t_ns, est,
                    f"{kind} bias ({unit})", col)  # fmt: skip
-            _lines(rec, paths.bias(st.name, kind, "plus3sigma"), p.t_ns, est + 3 * sig,
+            _lines(rec, paths.orbit_bias(st.name, kind, "plus3sigma"), p.t_ns, est + 3 * sig,
                    "± 3σ", BOUND)  # fmt: skip
-            _lines(rec, paths.bias(st.name, kind, "minus3sigma"), p.t_ns, est - 3 * sig,
+            _lines(rec, paths.orbit_bias(st.name, kind, "minus3sigma"), p.t_ns, est - 3 * sig,
                    "± 3σ", BOUND)  # fmt: skip
         m = p.station == k
-        _points(rec, paths.passes(st.name), p.t_ns[m], p.elevation_rad[m] * DEG,
+        _points(rec, paths.orbit_passes(st.name), p.t_ns[m], p.elevation_rad[m] * DEG,
                 f"{st.name} elevation (deg)", col)  # fmt: skip
     for dof, label in ((1, "range"), (2, "azel")):
         m = p.dof == dof
         lo, hi = chi2_bounds(dof)
         what = "a range" if dof == 1 else "an az/el pair"
-        _points(rec, paths.nis(label, "nis"), p.t_ns[m], p.nis[m], f"NIS of {what}", PRE)
-        _lines(rec, paths.nis(label, "upper"), p.t_ns[m], np.full(m.sum(), hi),
+        _points(rec, paths.orbit_nis(label, "nis"), p.t_ns[m], p.nis[m], f"NIS of {what}", PRE)
+        _lines(rec, paths.orbit_nis(label, "upper"), p.t_ns[m], np.full(m.sum(), hi),
                f"χ²({dof}) 97.5 % point ({hi:.3g})", BOUND)  # fmt: skip
-        _lines(rec, paths.nis(label, "lower"), p.t_ns[m], np.full(m.sum(), lo),
+        _lines(rec, paths.orbit_nis(label, "lower"), p.t_ns[m], np.full(m.sum(), lo),
                f"χ²({dof}) 2.5 % point ({lo:.2g})", BOUND)  # fmt: skip
     # 3-D, EME2000 in km
     km = p.trajectory_eme2000_m / 1e3
@@ -304,7 +304,7 @@ def station_tab(p: OrbitProducts, k: int) -> rrb.Container:
             continue
         half = residual_half_range(s3, post)
         y_axis = rrb.ScalarAxis(range=(-half, half))
-        base = paths.residuals(st.name, kind)
+        base = paths.orbit_residuals(st.name, kind)
         scale_txt = f"y ±{_fmt(half)} {unit}"
         rows.append(
             rrb.Horizontal(
@@ -329,8 +329,8 @@ def _nis_view(p: OrbitProducts, dof: int, span) -> rrb.TimeSeriesView:
         span,
     )
     what, label = ("range", "range") if dof == 1 else ("az/el pair", "azel")
-    return _ts(paths.nis(label), f"NIS of each {what} against the two-sided 95 % χ²({dof}) bounds",
-               span, corner=corner)  # fmt: skip
+    title = f"NIS of each {what} against the two-sided 95 % χ²({dof}) bounds"
+    return _ts(paths.orbit_nis(label), title, span, corner=corner)
 
 
 def blueprint(p: OrbitProducts) -> rrb.Blueprint:
@@ -342,7 +342,7 @@ def blueprint(p: OrbitProducts) -> rrb.Blueprint:
     biases = rrb.Tabs(
         *[
             rrb.Vertical(
-                *[_ts(paths.bias(st.name, kind), f"{st.name} {kind} bias ({unit}) ± 3σ", span)
+                *[_ts(paths.orbit_bias(st.name, kind), f"{st.name} {kind} bias ({unit}) ± 3σ", span)
                   for kind, unit, *_ in KINDS],
                 name=st.name,
             )
@@ -351,7 +351,7 @@ def blueprint(p: OrbitProducts) -> rrb.Blueprint:
         name="Biases",
     )  # fmt: skip
     orbit = rrb.Spatial3DView(origin=paths.ORBIT, name="Orbit and stations (EME2000, km)")
-    passes = _ts(paths.PASSES, "Passes: elevation of each measurement (deg)", span)
+    passes = _ts(paths.ORBIT_PASSES, "Passes: elevation of each measurement (deg)", span)
     summary = rrb.TextDocumentView(origin=paths.ORBIT_SUMMARY, name="Summary")
     return rrb.Blueprint(
         rrb.Tabs(summary, residuals, nis, biases, orbit, passes, active_tab=1),

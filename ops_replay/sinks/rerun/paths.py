@@ -425,29 +425,29 @@ ORBIT_TRAJECTORY = f"{ORBIT}/trajectory"
 ORBIT_EARTH = f"{ORBIT}/earth"
 ORBIT_SATELLITE = f"{ORBIT}/satellite"
 ORBIT_SUMMARY = "/summary"
-PASSES = "/passes"
-NIS = "/nis"
-RESIDUALS = "/residuals"
-BIASES = "/biases"
+ORBIT_PASSES = "/passes"
+ORBIT_NIS = "/nis"
+ORBIT_RESIDUALS = "/residuals"
+ORBIT_BIASES = "/biases"
 
 
 def orbit_station(station: str) -> str:
     return f"{ORBIT}/stations/{station}"
 
 
-def passes(station: str) -> str:
-    return f"{PASSES}/{station}"
+def orbit_passes(station: str) -> str:
+    return f"{ORBIT_PASSES}/{station}"
 
 
-def nis(label: str, leaf: str | None = None) -> str:
+def orbit_nis(label: str, leaf: str | None = None) -> str:
     """NIS of one measurement kind (``leaf``: nis, upper, lower)."""
-    return _join(f"{NIS}/{label}", leaf)
+    return _join(f"{ORBIT_NIS}/{label}", leaf)
 
 
-def residuals(station: str, kind: str) -> str:
-    return f"{RESIDUALS}/{station}/{kind}"
+def orbit_residuals(station: str, kind: str) -> str:
+    return f"{ORBIT_RESIDUALS}/{station}/{kind}"
 
 
-def bias(station: str, kind: str, leaf: str | None = None) -> str:
+def orbit_bias(station: str, kind: str, leaf: str | None = None) -> str:
     """A station's bias estimate of one kind (``leaf``: estimate, plus3sigma, minus3sigma)."""
-    return _join(f"{BIASES}/{station}/{kind}", leaf)
+    return _join(f"{ORBIT_BIASES}/{station}/{kind}", leaf)
