@@ -26,10 +26,12 @@ Damage semantics (:class:`~ops_replay.products.capture.Damage`):
   from this reader's), ``undecodable``, ``missing_field``, ``schema_version``
   (a project message of another version), ``non_finite`` (NaN/inf), ``bad_value`` (quality
   not 0/1/2, a σ ≤ 0, status not AOS/LOS, unknown log level, empty station), ``topic_mismatch`` (the
-  payload's station/chain differs from the topic's), ``out_of_order`` (log_time earlier than
-  the last kept message of that topic), ``duplicate`` (same topic, log_time and bytes as a kept
-  one) and ``duplicate_time`` (same topic and log_time, other bytes, on a one-sample-per-instant
-  stream; ``/events`` may hold several events at one instant).
+  payload's station/chain differs from the topic's), ``out_of_order`` (outside the longest run
+  of the topic's messages, in file order, whose log_time never decreases: one message with a
+  far-future log_time is the only one lost, not every later one), ``duplicate`` (same topic,
+  log_time and bytes as a kept one) and ``duplicate_time`` (same topic and log_time, other
+  bytes, on a one-sample-per-instant stream; ``/events`` may hold several events at one
+  instant).
 
 ``messages_recovered`` counts the messages kept (the ``/telemetry/*/location`` display mirrors
 included).
@@ -54,6 +56,7 @@ message naming the file.
 
 from __future__ import annotations
 
+import bisect
 import io
 import math
 import re
@@ -428,6 +431,7 @@ class _Decoder:
         self.raw = raw
         self.liftoff = liftoff_utc_ns
         self.last: dict[str, tuple[int, set[bytes]]] = {}  # topic → (log_time, payloads there)
+        self.late: set[int] = set()  # messages out of their topic's time order (plan_order)
         self.t_from_log_time = 0
         self.channel_kind: dict[int, tuple[str, str, str] | str] = {}
         self.schema_ok: dict[int, bool] = {}
@@ -474,12 +478,36 @@ class _Decoder:
         self.t_from_log_time += 1
         return (log_time - self.liftoff) / 1e9
 
-    def order(self, topic: str, log_time: int, data: bytes, many_per_instant: bool) -> str | None:
-        """Out-of-order / duplicate check against the last kept message of the topic."""
+    def plan_order(self, topics: list[str | None], log_times: list[int]) -> None:
+        """Find, per topic, the messages that break its time order: those outside the longest
+        run of its messages (in file order) whose log_time never decreases. ``topics[i]`` is
+        message i's topic, None for a message already rejected (it takes no part). One message
+        with a far-future log_time is thus the only one out of order — not every later message
+        of its topic, as a comparison with the last kept one would make it."""
+        by_topic: dict[str, list[int]] = {}
+        for i, topic in enumerate(topics):
+            if topic is not None:
+                by_topic.setdefault(topic, []).append(i)
+        late: set[int] = set()
+        for indices in by_topic.values():
+            times = [log_times[i] for i in indices]
+            keep = _longest_non_decreasing(times)
+            if len(keep) < len(indices):
+                kept = set(keep)
+                late.update(i for k, i in enumerate(indices) if k not in kept)
+        self.late = late
+
+    def order(
+        self, index: int, topic: str, log_time: int, data: bytes, many_per_instant: bool
+    ) -> str | None:
+        """Out-of-order (see :meth:`plan_order`) / duplicate check of message ``index``
+        against the last kept message of the topic."""
+        if index in self.late:
+            return "out_of_order"
         last = self.last.get(topic)
         if last is not None:
             last_time, seen = last
-            if log_time < last_time:
+            if log_time < last_time:  # not planned: kept in file order all the same
                 return "out_of_order"
             if log_time == last_time:
                 if data in seen:
@@ -490,6 +518,31 @@ class _Decoder:
                 return None
         self.last[topic] = (log_time, {data})
         return None
+
+
+def _longest_non_decreasing(values: list[int]) -> list[int]:
+    """Positions of a longest non-decreasing subsequence of ``values`` (patience sorting,
+    O(n log n)); of the longest ones, the one that ends lowest, so that a late outlier at the
+    end is the one left out."""
+    tails: list[int] = []  # tails[k]: the lowest last value of a run of length k + 1
+    tail_at: list[int] = []  # ... and its position
+    before = [-1] * len(values)  # the previous position in the run ending at each position
+    for pos, v in enumerate(values):
+        k = bisect.bisect_right(tails, v)
+        if k == len(tails):
+            tails.append(v)
+            tail_at.append(pos)
+        else:
+            tails[k] = v
+            tail_at[k] = pos
+        before[pos] = tail_at[k - 1] if k > 0 else -1
+    out: list[int] = []
+    pos = tail_at[-1] if tail_at else -1
+    while pos >= 0:
+        out.append(pos)
+        pos = before[pos]
+    out.reverse()
+    return out
 
 
 # The fields read from each schema (the project schemas: all of them).
@@ -629,12 +682,14 @@ def _assemble(raw: RawCapture, meta: CaptureMeta) -> tuple[Capture, int]:
     required = {k: REQUIRED_FIELDS.get(s, ()) for k, s in schema_of.items()}
     sequences: dict[int, list[tuple[int, int]]] = {}  # channel → (sequence, log_time), all read
     rejected: dict[tuple[int, str], list[int]] = {}  # (channel, reason) → log_times
+    # First every message's own checks; then the time order per topic over the messages that
+    # passed them; then the order and duplicate checks, and the rows.
+    checked: list[tuple] = []  # per message: (kind, topic, decoded, reason)
     for message in raw.messages:
         sequences.setdefault(message.channel_id, []).append((message.sequence, message.log_time))
         kind_name = dec.kind_of(message.channel_id)
         if isinstance(kind_name, str):
-            skipped[kind_name] += 1
-            rejected.setdefault((message.channel_id, kind_name), []).append(message.log_time)
+            checked.append((None, None, None, kind_name))
             continue
         kind, name, topic = kind_name
         m, reason = _decode(classes[kind], required[kind], message.data)
@@ -642,8 +697,16 @@ def _assemble(raw: RawCapture, meta: CaptureMeta) -> tuple[Capture, int]:
             reason = _check(m, kind, name)
         if reason is None and abs(message.log_time - meta.liftoff_utc_ns) > T_BOUND_S * 1e9:
             reason = "out_of_bounds"
+        checked.append((kind, topic, m, reason))
+    dec.plan_order(
+        [topic if reason is None else None for _, topic, _, reason in checked],
+        [message.log_time for message in raw.messages],
+    )
+    for index, (message, (kind, topic, m, reason)) in enumerate(
+        zip(raw.messages, checked, strict=True)
+    ):
         if reason is None:
-            reason = dec.order(topic, message.log_time, message.data, kind == "events")
+            reason = dec.order(index, topic, message.log_time, message.data, kind == "events")
         if reason is not None:
             skipped[reason] += 1
             rejected.setdefault((message.channel_id, reason), []).append(message.log_time)

@@ -3,14 +3,16 @@ is a named regression test here, on a fresh small synthetic capture damaged in t
 
 from __future__ import annotations
 
+import itertools
 import struct
 import zlib
 
+import numpy as np
 import pytest
 
 from ops_replay.sinks import mcap_capture as mc
 from ops_replay.sinks.mcap_capture import write_capture
-from ops_replay.sinks.mcap_read import read_capture
+from ops_replay.sinks.mcap_read import T_BOUND_S, _longest_non_decreasing, read_capture
 
 from .damage import chunk_offsets, rewrite
 from .test_mcap import SWEEP_CHUNK_BYTES, _thinned, make_capture
@@ -154,3 +156,55 @@ def test_first_chunk_flipped_names_every_loss_with_its_span(tmp_path, small):
     assert c.damage.skipped.get("chunk_corrupt", 0) == sum(
         x.count for x in c.damage.lost if x.reason == "not_read"
     )
+
+
+def test_one_far_future_log_time_loses_only_that_message(tmp_path, small):
+    """A radar message whose log_time is 11.6 days late (inside the ±T_BOUND_S time bound, so
+    not out of bounds) made every later message of its channel ``out_of_order``: now only that
+    message is lost, and the rest of each channel is what the undamaged capture holds."""
+    late_ns = int(0.1 * T_BOUND_S * 1e9)  # 1e6 s
+    path = rewrite(
+        small, tmp_path / "far.mcap", _edit_one("/radar/", lambda m: (m.log_time + late_ns, m.data))
+    )
+    ref, c = read_capture(small), read_capture(path)
+    topics = [f"/radar/{r.station}/measurement" for r in ref.radars]
+    assert len(topics) >= 2
+    assert _lost(c) == {(t, "out_of_order"): 1 for t in topics}
+    assert c.damage.messages_recovered == ref.damage.messages_recovered - len(topics)
+    for before, after in zip(ref.radars, c.radars, strict=True):
+        keep = np.arange(len(before.t_s)) != 5  # sequence 5 of each channel
+        np.testing.assert_array_equal(after.t_s, before.t_s[keep])
+        np.testing.assert_array_equal(after.range_m, before.range_m[keep])
+    [x] = [x for x in c.damage.lost if x.channel == topics[0]]
+    assert x.t_first_s == x.t_last_s == pytest.approx(ref.radars[0].t_s[5] + 1e6, abs=1e-3)
+
+
+def test_a_late_run_of_messages_is_lost_as_a_run_and_the_rest_kept(tmp_path, small):
+    """Three consecutive messages shifted late: those three are out of order, nothing else."""
+
+    def edit(topic, m):
+        if "/telemetry/ins/state" in topic and 10 <= m.sequence < 13:
+            return m.log_time + 10**15, m.data  # 1e6 s late
+        return m.log_time, m.data
+
+    c = read_capture(rewrite(small, tmp_path / "run.mcap", edit))
+    assert _lost(c) == {("/telemetry/ins/state", "out_of_order"): 3}
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_longest_non_decreasing_run_against_brute_force(seed):
+    """The order plan's subsequence against every subset of a short random sequence."""
+    rng = np.random.default_rng(seed)
+    values = rng.integers(0, 6, int(rng.integers(0, 11))).tolist()
+    got = _longest_non_decreasing(values)
+    assert got == sorted(got) and all(values[a] <= values[b] for a, b in itertools.pairwise(got))
+    best = max(
+        (
+            len(idx)
+            for r in range(len(values) + 1)
+            for idx in itertools.combinations(range(len(values)), r)
+            if all(values[a] <= values[b] for a, b in itertools.pairwise(idx))
+        ),
+        default=0,
+    )
+    assert len(got) == best
