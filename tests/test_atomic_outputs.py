@@ -10,6 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import polars as pl
 import pytest
 
@@ -175,3 +176,157 @@ def test_cli_symlink_at_rrd_path_one_line_exit_2_before_work(tmp_path, scenario_
     assert len(lines) == 1 and "is a symlink; refusing to write through it" in lines[0]
     assert target.read_bytes() == b"not to be overwritten"
     assert names(out) == ["pslv_c25_coast.rrd"]
+
+
+# --- a group of files named together (issue #12: a failure in any sink leaves none) ----------
+
+
+def test_group_names_nothing_until_it_ends(tmp_path, mode):
+    from concurrent.futures import ThreadPoolExecutor
+
+    (tmp_path / "b.json").write_text("previous b")
+    with atomic.atomic_group():
+        write_text(tmp_path / "a.json", "new a")
+        with ThreadPoolExecutor(1) as pool:  # a thread given the group
+            pool.submit(atomic.in_group(write_text, tmp_path / "b.json", "new b")).result()
+        with atomic.atomic_group():  # an inner group commits into the outer one
+            write_text(tmp_path / "c.json", "new c")
+        # named fallback: the hidden temporaries exist meanwhile, never the final names
+        visible = [n for n in names(tmp_path) if not atomic.is_temporary(n)]
+        assert visible == ["b.json"] and (tmp_path / "b.json").read_text() == "previous b"
+    assert [(tmp_path / n).read_text() for n in ("a.json", "b.json", "c.json")] == [
+        "new a",
+        "new b",
+        "new c",
+    ]
+    assert names(tmp_path) == ["a.json", "b.json", "c.json"]
+
+
+def test_group_failure_discards_every_file_and_keeps_the_previous_ones(tmp_path, mode):
+    from concurrent.futures import ThreadPoolExecutor
+
+    (tmp_path / "b.json").write_text("previous b")
+    with pytest.raises(FloatingPointError), atomic.atomic_group():
+        write_text(tmp_path / "a.json", "new a")
+        with ThreadPoolExecutor(1) as pool:
+            pool.submit(atomic.in_group(write_text, tmp_path / "b.json", "new b")).result()
+        raise FloatingPointError("overflow encountered in multiply")
+    assert names(tmp_path) == ["b.json"] and (tmp_path / "b.json").read_text() == "previous b"
+
+
+def _numpy_floating_point_error():
+    with np.errstate(all="raise"):
+        return np.float64(1e308) * np.float64(10.0)
+
+
+def _numpy_linalg_error():
+    return np.linalg.inv(np.zeros((3, 3)))
+
+
+def _numpy_overflow_error():
+    return int(np.float64("inf"))
+
+
+def _numpy_value_error():
+    return np.linspace(0.0, 1.0, -1)  # raised inside numpy's own Python code
+
+
+def _plain_value_error():
+    raise ValueError("a bug in a sink, not bad input")
+
+
+SINK_MODULES = {
+    "tables": ("ops_replay.sinks.tables", "write_tables"),
+    "recording": ("ops_replay.sinks.rerun.coast", "write_recording"),
+}
+
+
+def _failing_sink(monkeypatch, which: str, fail) -> None:
+    """The coast study's ``which`` sink writes all its files (inside the run's group), then
+    hits ``fail``; the build is the synthetic factory coast (no simulation)."""
+    import importlib
+
+    module = importlib.import_module(SINK_MODULES[which][0])
+    real = getattr(module, SINK_MODULES[which][1])
+
+    def sink(*args, **kwargs):
+        real(*args, **kwargs)
+        fail()
+
+    monkeypatch.setattr(module, SINK_MODULES[which][1], sink)
+    monkeypatch.setattr(
+        "ops_replay.pipeline.coast.build_products",
+        lambda sc, progress=None: make_coast_products(tracking=True),
+    )
+
+
+@pytest.mark.parametrize(
+    ("which", "fail", "error"),
+    [
+        ("tables", _numpy_floating_point_error, "FloatingPointError"),
+        ("recording", _numpy_linalg_error, "LinAlgError"),
+        ("tables", _numpy_overflow_error, "OverflowError"),
+        ("recording", _numpy_value_error, "ValueError"),
+    ],
+)
+def test_numeric_failure_in_a_sink_is_one_line_exit_2_and_names_nothing(
+    tmp_path, monkeypatch, capsys, which, fail, error
+):
+    """A numeric failure while the sinks write (tables, summary.json, recording) is one line
+    naming the scenario and the error, exit 2; no file of the run is left under its final name:
+    a fresh output folder stays empty, an earlier run's complete outputs stay as they were."""
+    from ops_replay.cli import main
+
+    from .fuzz.conftest import SHORT_SCENARIO
+
+    _failing_sink(monkeypatch, which, fail)
+    fresh, earlier = tmp_path / "fresh", tmp_path / "earlier"
+    (earlier / "fuzz_short_coast").mkdir(parents=True)
+    (earlier / "fuzz_short_coast.rrd").write_bytes(b"earlier recording")
+    (earlier / "fuzz_short_coast" / "summary.json").write_text("earlier summary")
+    for out in (fresh, earlier):
+        assert main(["run", str(SHORT_SCENARIO), "--quiet", "--out", str(out)]) == 2
+        lines = capsys.readouterr().err.splitlines()
+        assert len(lines) == 1, lines
+        assert lines[0].startswith(f"ops-replay: {SHORT_SCENARIO}: ") and error in lines[0]
+        assert "while writing the outputs; nothing was written" in lines[0]
+    assert names(fresh) == []
+    assert names(earlier) == ["fuzz_short_coast", "fuzz_short_coast.rrd"]
+    assert names(earlier / "fuzz_short_coast") == ["summary.json"]
+    assert (earlier / "fuzz_short_coast.rrd").read_bytes() == b"earlier recording"
+    assert (earlier / "fuzz_short_coast" / "summary.json").read_text() == "earlier summary"
+
+
+def test_a_bug_in_a_sink_keeps_its_traceback_and_names_nothing(tmp_path, monkeypatch):
+    """A ValueError that numpy or scipy did not raise is a bug, not bad input: it propagates
+    (a traceback), and the run's files are discarded all the same."""
+    from ops_replay.cli import main
+
+    from .fuzz.conftest import SHORT_SCENARIO
+
+    _failing_sink(monkeypatch, "tables", _plain_value_error)
+    with pytest.raises(ValueError, match="a bug in a sink"):
+        main(["run", str(SHORT_SCENARIO), "--quiet", "--out", str(tmp_path)])
+    assert names(tmp_path) == []
+
+
+def test_the_sinks_of_a_run_write_through_one_group(tmp_path, monkeypatch):
+    """A run's sinks complete their files before any is named: at the moment each file is
+    complete, no other file of the run is under its final name yet."""
+    from ops_replay.cli import main
+
+    from .fuzz.conftest import SHORT_SCENARIO
+
+    _failing_sink(monkeypatch, "tables", lambda: None)
+    seen = []
+    monkeypatch.setattr(
+        atomic, "_written", lambda final: seen.append((final.name, _files(tmp_path)))
+    )
+    assert main(["run", str(SHORT_SCENARIO), "--quiet", "--out", str(tmp_path)]) == 0
+    assert {"summary.json", "fuzz_short_coast.rrd", "truth.parquet"} <= {n for n, _ in seen}
+    assert all(files == [] for _, files in seen), seen
+    assert "fuzz_short_coast.rrd" in names(tmp_path)
+
+
+def _files(folder: Path) -> list[str]:
+    return sorted(str(p.relative_to(folder)) for p in folder.rglob("*") if p.is_file())

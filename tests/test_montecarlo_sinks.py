@@ -213,3 +213,28 @@ def test_a_monte_carlo_with_a_non_finite_figure_writes_nothing(monkeypatch, tmp_
     with pytest.raises(ScenarioError, match=r"non-finite number for filters\..*nis_mean"):
         mc.execute(sc, tmp_path, runs=2, quiet=True)
     assert not list(tmp_path.rglob("*.json")) and not list(tmp_path.rglob("*.rrd"))
+
+
+def test_a_numeric_failure_while_the_monte_carlo_writes_leaves_nothing(
+    monkeypatch, tmp_path, products
+):
+    """A numeric failure in the recording sink, after montecarlo.json is complete: one line
+    (a ScenarioError naming the scenario and the error), and neither file is named."""
+    from ops_replay.errors import ScenarioError
+    from ops_replay.pipeline import montecarlo as mc
+    from ops_replay.scenario import DEFAULT_SCENARIO_PATH, load_scenario
+    from ops_replay.sinks.rerun import montecarlo as mc_sink
+
+    sc = load_scenario(DEFAULT_SCENARIO_PATH)
+    real = mc_sink.write_recording
+
+    def failing(*args, **kwargs):
+        real(*args, **kwargs)
+        np.linalg.inv(np.zeros((6, 6)))
+
+    monkeypatch.setattr(mc, "run_montecarlo", lambda *args, **kwargs: products)
+    monkeypatch.setattr(mc_sink, "write_recording", failing)
+    with pytest.raises(ScenarioError, match="LinAlgError: Singular matrix") as err:
+        mc.execute(sc, tmp_path, runs=RUNS, quiet=True)
+    assert "\n" not in str(err.value) and str(sc.path) in str(err.value)
+    assert sorted(p.name for p in tmp_path.rglob("*") if p.is_file()) == []

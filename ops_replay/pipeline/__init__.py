@@ -8,8 +8,9 @@ summary, optionally streams to a viewer, and checks the scenario's ``[expect]`` 
 
 from __future__ import annotations
 
+import contextlib
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -72,7 +73,7 @@ def run_study(
     ``<out>/<name>/`` tables and ``<out>/<name>.rrd``, print the summary, then (if asked)
     stream to a viewer. Returns the products."""
     from ..report.progress import progress_bar
-    from ..sinks.atomic import check_output_folder, check_output_path
+    from ..sinks.atomic import atomic_group, check_output_folder, check_output_path, in_group
 
     study = study_of(sc)
     build = build or study.load("build")
@@ -100,14 +101,24 @@ def run_study(
             )
         products = replace(products, summary=summary)
         # The tables (polars, which releases the GIL) are written on a thread while this one
-        # writes the recording: the two sinks read the same frozen products.
+        # writes the recording: the two sinks read the same frozen products. They are one
+        # atomic group: no file is named before all are complete, and a failure in either
+        # sink (a numeric one is one line, exit 2) leaves none of them.
         from concurrent.futures import ThreadPoolExecutor
 
-        with ThreadPoolExecutor(max_workers=1) as pool:
-            tables = pool.submit(write_tables, products, table_dir)
-            if viewer is None:
-                write_recording(products, rrd_path)
-            tables.result()  # re-raises an OutputError from the tables
+        new_folder = not table_dir.exists()
+        try:
+            with numeric_failures(sc, "while writing the outputs; nothing was written"):
+                with atomic_group(), ThreadPoolExecutor(max_workers=1) as pool:
+                    tables = pool.submit(in_group(write_tables, products, table_dir))
+                    if viewer is None:
+                        write_recording(products, rrd_path)
+                    tables.result()  # re-raises the tables' failure
+        except BaseException:
+            if new_folder:  # the folder this run made, left empty
+                with contextlib.suppress(OSError):
+                    table_dir.rmdir()
+            raise
         advance("tables")
         advance("recording")
     if not quiet:
@@ -117,25 +128,62 @@ def run_study(
     return products
 
 
-def numeric_boundary(sc: Any, build: Callable[..., Any], **kwargs: Any) -> Any:
-    """``build(sc, **kwargs)``, with the numeric failures that bad input can still cause
-    (the integrator giving up, a singular matrix, an overflow) as one line naming the
-    scenario (exit 2); any other exception is a bug and keeps its traceback."""
+_NUMERIC_LIBRARIES = ("numpy", "scipy")
+
+
+def _raised_in_numeric_library(err: BaseException) -> bool:
+    """Whether the innermost Python frame of ``err``'s traceback is numpy's or scipy's."""
+    tb = err.__traceback__
+    if tb is None:
+        return False
+    while tb.tb_next is not None:
+        tb = tb.tb_next
+    return tb.tb_frame.f_globals.get("__name__", "").partition(".")[0] in _NUMERIC_LIBRARIES
+
+
+@contextlib.contextmanager
+def numeric_failures(sc: Any, where: str = "") -> Iterator[None]:
+    """The numeric failures that bad input can still cause inside the block — the integrator
+    giving up, a singular matrix, an overflow, a floating-point error, a ``ValueError`` raised
+    by numpy or scipy — as one line naming the scenario (a ``ScenarioError``, exit 2); any
+    other exception is a bug and keeps its traceback."""
     import numpy as np
 
     from ..core.dynamics import PropagationError
 
     try:
-        return build(sc, **kwargs)
-    except (PropagationError, np.linalg.LinAlgError, OverflowError, FloatingPointError) as err:
-        kind = {
-            PropagationError: "the trajectory could not be propagated",
-            np.linalg.LinAlgError: "a matrix could not be inverted",
-        }.get(type(err), "a number overflowed")
+        yield
+    except (
+        PropagationError,
+        np.linalg.LinAlgError,
+        OverflowError,
+        FloatingPointError,
+        ValueError,
+    ) as err:
+        plain = not isinstance(err, PropagationError | np.linalg.LinAlgError)
+        if isinstance(err, ValueError) and plain and not _raised_in_numeric_library(err):
+            raise
+        if isinstance(err, PropagationError):
+            kind = "the trajectory could not be propagated"
+        elif isinstance(err, np.linalg.LinAlgError):
+            kind = "a matrix could not be inverted"
+        elif isinstance(err, FloatingPointError):
+            kind = "a floating-point operation failed"
+        elif isinstance(err, OverflowError):
+            kind = "a number overflowed"
+        else:
+            kind = "a numeric routine refused its input"
         raise ScenarioError(
-            f"{sc.path}: {kind} ({type(err).__name__}: {err}); check the scenario's states, "
-            "force model and sigmas"
+            f"{sc.path}: {kind} ({type(err).__name__}: {err})"
+            + (f" {where}" if where else "")
+            + "; check the scenario's states, force model and sigmas"
         ) from None
+
+
+def numeric_boundary(sc: Any, build: Callable[..., Any], **kwargs: Any) -> Any:
+    """``build(sc, **kwargs)`` under :func:`numeric_failures`."""
+    with numeric_failures(sc):
+        return build(sc, **kwargs)
 
 
 def check_expectations(sc: Any, summary: dict[str, Any], quiet: bool, table: str = "expect") -> int:

@@ -193,14 +193,16 @@ def execute(
 ) -> int:
     from ..report.montecarlo import print_summary
     from ..report.progress import progress_bar
+    from ..sinks.atomic import atomic_group
     from ..sinks.json_file import write_montecarlo
     from ..sinks.rerun.montecarlo import write_recording
+    from . import numeric_failures
 
     out_dir = Path(out_dir)
     n_steps = 2 + len(sc.tracking.radars if sc.tracking else []) * len(
         sc.tracking.filters if sc.tracking else []
     )
-    with progress_bar(n_steps, quiet=quiet) as advance:
+    with progress_bar(n_steps, quiet=quiet) as advance, numeric_failures(sc):
         products = run_montecarlo(sc, runs, progress=advance)
     bad = non_finite_keys(products.summary)
     if bad:  # nothing is written: a NaN or inf would pass for a result (as in run_study)
@@ -210,9 +212,11 @@ def execute(
             "montecarlo.json; nothing was written (an input outside what the models hold?)"
         )
     rrd_path = out_dir / f"{sc.name}_montecarlo.rrd"
-    try:
-        path = write_montecarlo(products, out_dir / sc.name)
-        write_recording(products, rrd_path)
+    try:  # one atomic group: a failure in either leaves neither (numeric ones: one line)
+        with numeric_failures(sc, "while writing the outputs; nothing was written"):
+            with atomic_group():
+                path = write_montecarlo(products, out_dir / sc.name)
+                write_recording(products, rrd_path)
     except OSError as err:
         raise OutputError(
             f"{out_dir}: cannot write the Monte Carlo results: {err.strerror or err}"

@@ -26,6 +26,12 @@ An exception inside the ``with`` block (``KeyboardInterrupt`` included) discards
 content: the previous file stays. A writer that must keep what it wrote when interrupted (the
 live recording) catches the interrupt inside the block, as :mod:`.rerun.live` does.
 
+Several files that belong together (a run's tables, ``summary.json`` and ``.rrd``) are written
+inside :func:`atomic_group`: each is completed as above, but none is named until the whole group
+has completed — an exception anywhere in the group (a numeric failure in one sink, say)
+discards every one of them, and the previous files stay. The group reaches the threads that
+run the block's work through :func:`in_group` (a ``contextvars`` context).
+
 The folder given by the user (``--out``) may itself be reached through a symlink — that is the
 user's choice of location; a folder the package creates inside it (``<out>/<name>/``) must not
 be one: :func:`output_folder` refuses it.
@@ -34,12 +40,14 @@ be one: :func:`output_folder` refuses it.
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import ctypes
 import os
 import re
 import stat
 import sys
-from collections.abc import Iterator
+import threading
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import BinaryIO
 
@@ -47,9 +55,11 @@ from ..errors import OutputError
 
 __all__ = [
     "atomic_file",
+    "atomic_group",
     "atomic_path",
     "check_output_folder",
     "check_output_path",
+    "in_group",
     "is_temporary",
     "output_folder",
     "write_text",
@@ -179,31 +189,115 @@ def _written(final: Path) -> None:
     """Called when ``final``'s new content is complete, before it is named (a test's hook)."""
 
 
+class _Pending:
+    """One completed file of an open group, not yet named: an unnamed file's descriptor (or
+    the named fallback temporary) and where it goes."""
+
+    def __init__(self, final: Path, tmp: Path, fd: int | None) -> None:
+        self.final, self.tmp, self.fd = final, tmp, fd
+
+    def commit(self) -> None:
+        try:
+            if self.fd is not None:
+                _link_unnamed(self.fd, str(self.tmp))
+            os.replace(self.tmp, self.final)
+        except BaseException:
+            with contextlib.suppress(OSError):
+                os.unlink(self.tmp)
+            raise
+        finally:
+            self.close()
+
+    def discard(self) -> None:
+        if self.fd is None:
+            with contextlib.suppress(OSError):
+                os.unlink(self.tmp)
+        self.close()
+
+    def close(self) -> None:
+        if self.fd is not None:
+            with contextlib.suppress(OSError):
+                os.close(self.fd)
+            self.fd = None
+
+
+class _Group:
+    def __init__(self) -> None:
+        self.pending: list[_Pending] = []
+        self.lock = threading.Lock()
+
+    def add(self, item: _Pending) -> None:
+        with self.lock:
+            self.pending.append(item)
+
+
+_GROUP: contextvars.ContextVar[_Group | None] = contextvars.ContextVar("_GROUP", default=None)
+
+
+@contextlib.contextmanager
+def atomic_group() -> Iterator[None]:
+    """Every file :func:`atomic_path` completes inside the block (in this context, or in a
+    thread started with :func:`in_group`) is named only when the block ends normally, in the
+    order they completed; an exception discards them all (the previous files stay) and is
+    re-raised. A kill inside the block leaves none of them (unnamed files). Groups nest: an
+    inner group commits into the outer one."""
+    group = _Group()
+    token = _GROUP.set(group)
+    try:
+        yield
+    except BaseException:
+        for item in group.pending:
+            item.discard()
+        raise
+    finally:
+        _GROUP.reset(token)
+    outer = _GROUP.get()
+    if outer is not None:
+        for item in group.pending:
+            outer.add(item)
+        return
+    for k, item in enumerate(group.pending):
+        try:
+            item.commit()
+        except BaseException:
+            for rest in group.pending[k + 1 :]:
+                rest.discard()
+            raise
+
+
+def in_group(func: Callable, *args, **kwargs):
+    """``func`` bound to the current context (its open :func:`atomic_group`, if any), for a
+    thread pool: ``pool.submit(in_group(write, products, folder))``."""
+    context = contextvars.copy_context()
+    return lambda: context.run(func, *args, **kwargs)
+
+
 @contextlib.contextmanager
 def atomic_path(final: Path) -> Iterator[str]:
     """A path to write ``final``'s content to (a library's file sink, ``write_parquet``…); on a
-    clean exit of the block the content is renamed into place, on an exception discarded (see
-    the module docstring). Raises ``OutputError`` for a symlink or a directory at ``final``,
-    ``OSError`` when the folder cannot be written."""
+    clean exit of the block the content is renamed into place (inside an
+    :func:`atomic_group`: when the group ends), on an exception discarded (see the module
+    docstring). Raises ``OutputError`` for a symlink or a directory at ``final``, ``OSError``
+    when the folder cannot be written."""
     final = check_output_path(Path(final))
     folder = final.parent
     _sweep(final)
     tmp = folder / _tmp_name(final)
+    group = _GROUP.get()
     if _unnamed_supported(folder):
-        fd = os.open(folder, os.O_TMPFILE | os.O_WRONLY, 0o644)
+        fd: int | None = os.open(folder, os.O_TMPFILE | os.O_WRONLY, 0o644)
         try:
             yield f"/proc/self/fd/{fd}"
             _written(final)
             os.fsync(fd)
-            _link_unnamed(fd, str(tmp))
-            try:
-                os.replace(tmp, final)
-            except BaseException:
-                with contextlib.suppress(OSError):
-                    os.unlink(tmp)
-                raise
+            pending, fd = _Pending(final, tmp, fd), None
+            if group is not None:
+                group.add(pending)
+            else:
+                pending.commit()
         finally:
-            os.close(fd)
+            if fd is not None:
+                os.close(fd)
         return
     # Fallback: a named temporary in the same folder, removed on any exception.
     try:
@@ -216,7 +310,11 @@ def atomic_path(final: Path) -> Iterator[str]:
             os.fsync(fd)
         finally:
             os.close(fd)
-        os.replace(tmp, final)
+        pending = _Pending(final, tmp, None)
+        if group is not None:
+            group.add(pending)
+        else:
+            pending.commit()
     except BaseException:
         with contextlib.suppress(OSError):
             os.unlink(tmp)
