@@ -235,6 +235,7 @@ def _plain_value_error():
     raise ValueError("a bug in a sink, not bad input")
 
 
+SHORT_SCENARIO = Path(__file__).resolve().parent / "fuzz" / "short_coast.toml"
 SINK_MODULES = {
     "tables": ("ops_replay.sinks.tables", "write_tables"),
     "recording": ("ops_replay.sinks.rerun.coast", "write_recording"),
@@ -277,8 +278,6 @@ def test_numeric_failure_in_a_sink_is_one_line_exit_2_and_names_nothing(
     a fresh output folder stays empty, an earlier run's complete outputs stay as they were."""
     from ops_replay.cli import main
 
-    from .fuzz.conftest import SHORT_SCENARIO
-
     _failing_sink(monkeypatch, which, fail)
     fresh, earlier = tmp_path / "fresh", tmp_path / "earlier"
     (earlier / "fuzz_short_coast").mkdir(parents=True)
@@ -302,8 +301,6 @@ def test_a_bug_in_a_sink_keeps_its_traceback_and_names_nothing(tmp_path, monkeyp
     (a traceback), and the run's files are discarded all the same."""
     from ops_replay.cli import main
 
-    from .fuzz.conftest import SHORT_SCENARIO
-
     _failing_sink(monkeypatch, "tables", _plain_value_error)
     with pytest.raises(ValueError, match="a bug in a sink"):
         main(["run", str(SHORT_SCENARIO), "--quiet", "--out", str(tmp_path)])
@@ -314,8 +311,6 @@ def test_the_sinks_of_a_run_write_through_one_group(tmp_path, monkeypatch):
     """A run's sinks complete their files before any is named: at the moment each file is
     complete, no other file of the run is under its final name yet."""
     from ops_replay.cli import main
-
-    from .fuzz.conftest import SHORT_SCENARIO
 
     _failing_sink(monkeypatch, "tables", lambda: None)
     seen = []
