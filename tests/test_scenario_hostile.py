@@ -116,51 +116,109 @@ def test_window_last_date_9999_is_refused(tmp_path, capsys) -> None:
     _refused(capsys, ["validate", str(path)], str(path), "window.last_date", "2200-12-31")
 
 
-def test_window_366_days_inside_367_outside(tmp_path, capsys) -> None:
-    # 2013-10-28 + 365 days = 2014-10-28 (366 days); the grid-cell budget then blames the step
-    inside = _variant(tmp_path, WINDOW, 'last_date = "2013-11-19"', 'last_date = "2014-10-28"')
+def test_window_45_days_inside_46_outside(tmp_path, capsys) -> None:
+    # 2013-10-28 + 44 days = 2013-12-11 (45 days); the grid-cell budget then blames the step.
+    # (366 days had been accepted, and a run of them took over 4 minutes.)
+    inside = _variant(tmp_path, WINDOW, 'last_date = "2013-11-19"', 'last_date = "2013-12-11"')
     line = _refused(capsys, ["validate", str(inside)], "ships.grid_step_deg")
-    assert "at most 366 launch days" not in line
-    outside = _variant(tmp_path, WINDOW, 'last_date = "2013-11-19"', 'last_date = "2014-10-29"')
-    _refused(capsys, ["validate", str(outside)], "window.last_date", "at most 366 launch days")
+    assert "at most 45 launch days" not in line
+    outside = _variant(tmp_path, WINDOW, 'last_date = "2013-11-19"', 'last_date = "2013-12-12"')
+    _refused(capsys, ["validate", str(outside)], "window.last_date", "at most 45 launch days")
+
+
+def test_window_cells_times_days_inside_and_outside(tmp_path, capsys) -> None:
+    # 23 days x the cells of both boxes <= 1,000,000 (bundled, 0.15 deg: 750,490): 0.1301 deg
+    # gives 998,829, 0.13 deg 1,000,355. (1,500,000 had been an untimed estimate.)
+    _valid(capsys, _variant(tmp_path, WINDOW, "grid_step_deg = 0.15", "grid_step_deg = 0.1301"))
+    path = _variant(tmp_path, WINDOW, "grid_step_deg = 0.15", "grid_step_deg = 0.13 ")
+    _refused(capsys, ["validate", str(path)], "ships.grid_step_deg", "1,000,000 grid cells x")
+
+
+def test_window_trajectory_samples_count_from_burn_out(tmp_path, capsys) -> None:
+    """The trajectory is sampled from burn-out (405 s), not from the ignition search (1700 s):
+    23 days x (2625 + 900 - 405) s / step <= 1,000,000 samples. A 0.009125 s step had passed a
+    per-day count from 1700 s (200,000) and made 342,000 samples a day."""
+    _valid(capsys, _variant(tmp_path, WINDOW, "sample_step_s = 1.0 ", "sample_step_s = 0.0718 "))
+    path = _variant(tmp_path, WINDOW, "sample_step_s = 1.0 ", "sample_step_s = 0.0717 ")
+    _refused(capsys, ["validate", str(path)], "burn.sample_step_s", "trajectory samples")
+    path = _variant(tmp_path, WINDOW, "sample_step_s = 1.0 ", "sample_step_s = 0.009125 ")
+    _refused(capsys, ["validate", str(path)], "burn.sample_step_s", "1,000,000")
+
+
+def test_window_event_samples_inside_and_outside(tmp_path, capsys) -> None:
+    """±900 s around each event at 0.01 s (the step's old floor) had needed 1.9 GB."""
+    _valid(capsys, _variant(tmp_path, WINDOW, "sample_step_s = 4.0", "sample_step_s = 2.0"))
+    path = _variant(tmp_path, WINDOW, "sample_step_s = 4.0", "sample_step_s = 1.99")
+    _refused(capsys, ["validate", str(path)], "ships.sample_step_s", "at most 901 samples")
+    path = _variant(tmp_path, WINDOW, "sample_step_s = 4.0", "sample_step_s = 0.01")
+    _refused(capsys, ["validate", str(path)], "ships.sample_step_s", "at most 901 samples")
 
 
 def test_extrapolation_step_1e_9_s(tmp_path, capsys) -> None:
     path = _variant(tmp_path, COAST, "step_s = 0.1", "step_s = 1e-9")
-    _refused(capsys, ["validate", str(path)], str(path), "extrapolation.step_s", "1,000,000")
+    _refused(capsys, ["validate", str(path)], str(path), "extrapolation.step_s", "200,000")
 
 
 def test_extrapolation_step_just_inside_and_outside(tmp_path, capsys) -> None:
-    # the coast spans 1600 s: 1e6 steps at 1.6e-3 s
-    _valid(capsys, _variant(tmp_path, COAST, "step_s = 0.1", "step_s = 1.6e-3"))
-    path = _variant(tmp_path, COAST, "step_s = 0.1", "step_s = 1.59e-3")
+    # the coast spans 1600 s: 200,000 steps at 8e-3 s
+    _valid(capsys, _variant(tmp_path, COAST, "step_s = 0.1", "step_s = 8e-3"))
+    path = _variant(tmp_path, COAST, "step_s = 0.1", "step_s = 7.99e-3")
     _refused(capsys, ["validate", str(path)], "extrapolation.step_s")
 
 
-def test_sample_rate_1e6_hz(tmp_path, capsys) -> None:
-    path = _variant(tmp_path, COAST, "sample_rate_hz = 10.0", "sample_rate_hz = 1e6")
-    _refused(capsys, ["validate", str(path)], str(path), "coast.sample_rate_hz", "1000 Hz")
+def test_sample_rate_1000_hz(tmp_path, capsys) -> None:
+    """1000 Hz on the fuzz suite's 200 s coast ran 37 s (100 Hz: 8 s); 1e6 Hz ran out of
+    memory before the bounds."""
+    for rate in ("1e6", "1000.0"):
+        path = _variant(tmp_path, COAST, "sample_rate_hz = 10.0", f"sample_rate_hz = {rate}")
+        _refused(capsys, ["validate", str(path)], str(path), "coast.sample_rate_hz", "100 Hz")
 
 
-def test_sample_rate_625_hz_inside_626_outside(tmp_path, capsys) -> None:
-    # 1600 s x 625 Hz = 1,000,000 samples
-    _valid(capsys, _variant(tmp_path, COAST, "sample_rate_hz = 10.0", "sample_rate_hz = 625.0"))
-    path = _variant(tmp_path, COAST, "sample_rate_hz = 10.0", "sample_rate_hz = 626.0")
-    _refused(capsys, ["validate", str(path)], "coast.sample_rate_hz", "1,000,000 samples")
+def test_sample_rate_31_25_hz_inside_31_3_outside(tmp_path, capsys) -> None:
+    # 1600 s x 31.25 Hz = 50,000 samples
+    _valid(capsys, _variant(tmp_path, COAST, "sample_rate_hz = 10.0", "sample_rate_hz = 31.25"))
+    path = _variant(tmp_path, COAST, "sample_rate_hz = 10.0", "sample_rate_hz = 31.3")
+    _refused(capsys, ["validate", str(path)], "coast.sample_rate_hz", "50,000 samples")
+
+
+def test_a_one_day_coast_is_refused(tmp_path, capsys) -> None:
+    """end_s = 86400 s (a flight time inside its bound) is 860,000 samples at 10 Hz: the run
+    had not ended in 4 minutes."""
+    path = _variant(tmp_path, COAST, "end_s = 2005.0", "end_s = 86400.0")
+    _refused(capsys, ["validate", str(path)], "coast.sample_rate_hz", "50,000 samples")
 
 
 def test_kalpana_candidate_step_1e_6_min(tmp_path, capsys) -> None:
     path = _variant(tmp_path, KALPANA, "candidate_step_min = 4.0", "candidate_step_min = 1e-6")
-    _refused(capsys, ["validate", str(path)], str(path), "year_scan.candidate_step_min", "200,000")
+    _refused(capsys, ["validate", str(path)], str(path), "year_scan.candidate_step_min", "100,000")
 
 
 def test_kalpana_candidates_just_inside_and_outside(tmp_path, capsys) -> None:
-    # 365 days x (360 / step + 1) <= 200,000: step 0.66 min inside, 0.65 outside
-    _valid(
-        capsys, _variant(tmp_path, KALPANA, "candidate_step_min = 4.0", "candidate_step_min = 0.66")
-    )
-    path = _variant(tmp_path, KALPANA, "candidate_step_min = 4.0", "candidate_step_min = 0.65")
-    _refused(capsys, ["validate", str(path)], "year_scan.candidate_step_min")
+    # 365 days x (360 / step + 1) <= 100,000: step 1.32 min inside (then the sensor samples
+    # blame the sensor step), 1.31 outside
+    path = _variant(tmp_path, KALPANA, "candidate_step_min = 4.0", "candidate_step_min = 1.32")
+    _refused(capsys, ["validate", str(path)], "sensor.step_s", "Earth-sensor samples")
+    path = _variant(tmp_path, KALPANA, "candidate_step_min = 4.0", "candidate_step_min = 1.31")
+    _refused(capsys, ["validate", str(path)], "year_scan.candidate_step_min", "100,000")
+
+
+def test_kalpana_sensor_samples_inside_and_outside(tmp_path, capsys) -> None:
+    """33,215 candidates x (period 37,924.6 s + 2 x 105 min) / step <= 40,000,000: step
+    41.96 s inside, 41.9 s outside; a 1 s step had run 23 CPU-s in 955 MB on 31 days."""
+    _valid(capsys, _variant(tmp_path, KALPANA, "step_s = 60.0 ", "step_s = 41.96 "))
+    for step in ("41.9", "1.0"):
+        path = _variant(tmp_path, KALPANA, "step_s = 60.0 ", f"step_s = {step} ")
+        _refused(capsys, ["validate", str(path)], "sensor.step_s", "40,000,000 Earth-sensor")
+
+
+def test_kalpana_apogee_beyond_100000_km(tmp_path, capsys) -> None:
+    """1,000,000 km had been accepted; its year scan needed 1.5 GB. At 100,000 km (inside) the
+    year scan's samples then blame the sensor step (a 34 h period)."""
+    old = "apogee_radius_km = 42164.0"
+    path = _variant(tmp_path, KALPANA, old, "apogee_radius_km = 100000.0")
+    _refused(capsys, ["validate", str(path)], "sensor.step_s", "orbital period 34.0 h")
+    path = _variant(tmp_path, KALPANA, old, "apogee_radius_km = 100000.1")
+    _refused(capsys, ["validate", str(path)], "apogee_radius_km", "100000 km")
 
 
 def test_window_lon_max_90_deg(tmp_path, capsys) -> None:
@@ -338,6 +396,47 @@ def test_a_numeric_failure_in_the_build_is_one_line(tmp_path, capsys, monkeypatc
     )
     _refused(capsys, ["run", str(COAST), "--out", str(tmp_path), "--quiet"], str(COAST), "inverted")
     assert not (tmp_path / "pslv_c25_coast.rrd").exists()
+
+
+SHORT_WINDOW = (  # tests/fuzz/short_window.toml: three days, a 0.5° grid
+    f'extends = "{WINDOW}"\nname = "short_window"\n[window]\nfirst_date = "2013-11-04"\n'
+    'reference_date = "2013-11-05"\nlast_date = "2013-11-06"\n[ships]\ngrid_step_deg = 0.5\n'
+)
+
+
+@pytest.mark.parametrize(
+    "burn",
+    ["thrust_n = 1e-9", "isp_s = 1e-9", "target_apogee_height_km = 1e-9"],
+    ids=["thrust_1e-9", "isp_1e-9", "apogee_1e-9"],
+)
+def test_a_window_burn_that_cannot_be_flown_is_one_line(tmp_path, capsys, burn) -> None:
+    """Found by running scenarios at their bounds (tests/fuzz/test_fuzz_bounds.py): values
+    inside every bound whose burn misses its target (or starts past it) had been a traceback
+    (ValueError from the burn's integration) in `run`."""
+    path = tmp_path / "burn.toml"
+    path.write_text(SHORT_WINDOW + f"[burn]\n{burn}\n")
+    _valid(capsys, path)
+    line = _refused(capsys, ["run", str(path), "--out", str(tmp_path / "o"), "--quiet"], str(path))
+    assert "burn: 2013-11-04: " in line and "expected a burn" in line, line
+    assert not (tmp_path / "o" / "short_window.rrd").exists()
+
+
+def test_a_gyro_margin_past_the_first_apogee_is_one_line(tmp_path, capsys) -> None:
+    """Found by running at the bounds: 1440 min (its bound) before a first apogee 314 min after
+    injection left nothing to scan, and numpy's argmax of an empty sequence was a traceback."""
+    path = _variant(
+        tmp_path,
+        KALPANA,
+        "gyro_calibration_margin_before_apogee_min = 75.0",
+        "gyro_calibration_margin_before_apogee_min = 1440.0",
+    )
+    _refused(
+        capsys,
+        ["run", str(path), "--out", str(tmp_path / "o"), "--quiet"],
+        str(path),
+        "sensor: gyro_calibration_margin_before_apogee_min: expected less than",
+        "313.8 min",
+    )
 
 
 def test_non_finite_summary_numbers_are_found() -> None:

@@ -38,6 +38,7 @@ from .kepler import Elements, elements_from_state
 
 __all__ = [
     "G0_M_S2",
+    "BurnError",
     "PoweredFlight",
     "apogee_radius_m",
     "burn_to_cutoff",
@@ -47,6 +48,12 @@ __all__ = [
 
 G0_M_S2 = 9.80665
 """Standard gravity (3rd CGPM, 1901), the g₀ of the specific impulse."""
+
+
+class BurnError(ValueError):
+    """The burn cannot be flown as stated from the given state: the target apogee is not
+    reached before the burn's time or propellant runs out, the ignition orbit is already past
+    it, or separation precedes cut-off. Bad input (the scenario's burn or state), not a bug."""
 
 
 def mass_flow_kg_s(thrust_n: float, isp_s: float) -> float:
@@ -157,7 +164,7 @@ def burn_to_cutoff(
 ):
     """The burn alone: (t_cutoff_s, [r, v, m] at cut-off, dense solution, nfev).
 
-    Raises ``ValueError`` if the target is not reached within ``max_burn_s`` or before the
+    Raises :class:`BurnError` if the target is not reached within ``max_burn_s`` or before the
     mass would run out (the span is capped at 0.999 m₀/ṁ), or if the ignition orbit already
     reaches the target.
     """
@@ -165,7 +172,7 @@ def burn_to_cutoff(
     mdot = mass_flow_kg_s(thrust_n, isp_s)
     y0 = np.concatenate([np.asarray(r_eci_m, float), np.asarray(v_eci_m_s, float), [mass_kg]])
     if apogee_radius_m(y0[:3], y0[3:6], mu) >= target_apogee_radius_m:
-        raise ValueError("the ignition orbit's apogee is already at or above the target")
+        raise BurnError("the ignition orbit's apogee is already at or above the target")
 
     def cutoff(_t, y):
         return apogee_radius_m(y[:3], y[3:6], mu) - target_apogee_radius_m
@@ -185,7 +192,7 @@ def burn_to_cutoff(
         events=cutoff,
     )
     if not res.success or res.status != 1 or len(res.t_events[0]) == 0:
-        raise ValueError(
+        raise BurnError(
             f"target apogee radius {target_apogee_radius_m:.0f} m not reached within "
             f"{span:.0f} s of burn"
         )
@@ -212,7 +219,7 @@ def fly_ps4(
     on ``target_apogee_radius_m`` (a radius: R_e + apogee height), then coast to separation at
     ``t_sep_s`` and on to ``t_end_s`` (default: separation). ``t_grid_s`` is sampled.
 
-    Raises ``ValueError`` if the target is not reached before burn-out of ``max_burn_s`` or
+    Raises :class:`BurnError` if the target is not reached before burn-out of ``max_burn_s`` or
     propellant (mass to zero), or if separation precedes cut-off — never a silent clamp.
     """
     mu = model.mu_m3_s2
@@ -231,7 +238,7 @@ def fly_ps4(
         atol_m=atol_m,
     )
     if t_sep_s <= t_co:
-        raise ValueError(f"separation at {t_sep_s} s is not after cut-off at {t_co:.3f} s")
+        raise BurnError(f"separation at {t_sep_s} s is not after cut-off at {t_co:.3f} s")
     coast_t = np.unique(np.concatenate([[t_co], [float(t_sep_s)], [t_end]]))
     coast = propagate(y_co[:3], y_co[3:6], coast_t, model, rtol=rtol, atol_m=atol_m)
     i_sep = int(np.flatnonzero(coast_t == float(t_sep_s))[0])

@@ -112,6 +112,9 @@ def _crossing(t_lo, t_hi, g_lo, g_hi):
     return t_lo + frac * (t_hi - t_lo)
 
 
+_BLOCK_ELEMENTS = 4096 * 451  # the default block at the bundled segment (±900 s at 4 s)
+
+
 def event_geometry(
     grid: CandidateGrid,
     t_s: np.ndarray,
@@ -124,6 +127,10 @@ def event_geometry(
     visibility margins, for every candidate; ``r_ecef_m`` (K, 3) is the vehicle on ``t_s``."""
     t = np.asarray(t_s, float)
     s = np.asarray(r_ecef_m, float)
+    # (K, block) arrays: the block shrinks with a segment longer than the bundled one (451
+    # samples) so that each stays under _BLOCK_ELEMENTS (≈ 15 MB). The columns are
+    # independent: only the matrix products' rounding may differ (≈ 1e-15 relative).
+    block = max(1, min(block, _BLOCK_ELEMENTS // max(len(t), 1)))
     k0 = int(np.argmin(np.abs(t - t_event_s)))
     if abs(t[k0] - t_event_s) > 1e-9:
         raise ValueError("the event time must be one of the segment's samples")

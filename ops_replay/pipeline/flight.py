@@ -23,6 +23,7 @@ from ..core.dynamics import ForceModel, Propagation, propagate
 from ..core.events import find_windows, refine_extremum
 from ..core.liftoff import DenseEcef, LiftoffFrame, StationAt, TrackPoints, tracking_grid
 from ..core.stations import platform_ecef, platform_geodetic
+from ..errors import ScenarioError
 from ..products import LookAngles, StationGeometry, StationTrack, Trajectory, Window
 from ..scenario import Scenario
 
@@ -108,7 +109,7 @@ def fly(
     d = sc.dynamics
     if sc.burn is None:
         return propagate(r0_eci_m, v0_eci_m_s, fr.t_s, fm, rtol=d.rtol, atol_m=d.atol_m), None
-    from ..core.powered import fly_ps4
+    from ..core.powered import BurnError, fly_ps4
 
     b = sc.burn
     thrust_n, isp_s = b.thrust_n, b.isp_s
@@ -118,11 +119,18 @@ def fly(
     coast = fr.t_s <= b.ignition_s + 1e-9
     c = propagate(r0_eci_m, v0_eci_m_s, fr.t_s[coast], fm, rtol=d.rtol, atol_m=d.atol_m)
     powered = fr.t_s >= b.ignition_s - 1e-9
-    flight = fly_ps4(
-        c.r_eci_m[-1], c.v_eci_m_s[-1], b.ignition_s, thrust_n, isp_s, b.mass_kg,
-        fr.earth.a_m + b.target_apogee_height_km * 1e3, b.separation_s, fr.t_s[powered], fm,
-        rtol=d.rtol, atol_m=d.atol_m,
-    )  # fmt: skip
+    try:
+        flight = fly_ps4(
+            c.r_eci_m[-1], c.v_eci_m_s[-1], b.ignition_s, thrust_n, isp_s, b.mass_kg,
+            fr.earth.a_m + b.target_apogee_height_km * 1e3, b.separation_s, fr.t_s[powered],
+            fm, rtol=d.rtol, atol_m=d.atol_m,
+        )  # fmt: skip
+    except BurnError as err:  # bad input: one line (exit 2), not a traceback
+        raise ScenarioError(
+            f"{sc.path}: burn: {err}{' (the truth dispersions)' if truth else ''}; expected a "
+            "burn (thrust_n, isp_s, mass_kg, target_apogee_height_km) that reaches its target "
+            "before separation_s"
+        ) from None
     r = np.concatenate([c.r_eci_m, flight.r_eci_m[1:]])
     v = np.concatenate([c.v_eci_m_s, flight.v_eci_m_s[1:]])
     return Propagation(fr.t_s, r, v, None, fm, c.nfev + flight.nfev), flight

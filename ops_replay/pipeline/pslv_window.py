@@ -43,7 +43,7 @@ from ..core.constants import EarthModel
 from ..core.dynamics import ForceModel, propagate
 from ..core.events import find_windows, refine_extremum
 from ..core.kepler import elements_from_state
-from ..core.powered import burn_to_cutoff, fly_ps4
+from ..core.powered import BurnError, burn_to_cutoff, fly_ps4
 from ..core.precession import gcrs_from_tod_matrix
 from ..errors import UserError
 from ..products.pslv_window import (
@@ -266,7 +266,20 @@ def fly_day(
 
 
 def solve_days(sc: PslvWindowScenario, tick: Callable[[str], None] | None = None):
-    """Every launch day solved and flown: (days, dense ECEF functions, reference index)."""
+    """Every launch day solved and flown: (days, dense ECEF functions, reference index). A
+    burn that cannot be flown as stated (:class:`~ops_replay.core.powered.BurnError`) is one
+    line naming the [burn] table and the day."""
+    try:
+        return _solve_days(sc, tick)
+    except BurnError as err:
+        raise UserError(
+            f"{sc.path}: burn: {err.args[0]}; expected a burn (thrust_n, isp_s, mass_kg, "
+            "target_apogee_height_km) that reaches its target from the burn-out state within "
+            "the ignition search"
+        ) from None
+
+
+def _solve_days(sc: PslvWindowScenario, tick: Callable[[str], None] | None = None):
     tick = tick or (lambda _label: None)
     earth = earth_model(sc.constants)
     fm = force_model(earth, sc.dynamics)
@@ -275,7 +288,10 @@ def solve_days(sc: PslvWindowScenario, tick: Callable[[str], None] | None = None
     solved = []
     for d, aop_deg, utc_ns in launch:
         day = _Day(sc, earth, fm, utc_ns)
-        t_ign, n_eval = solve_ignition(sc, earth, fm, day, math.radians(aop_deg))
+        try:
+            t_ign, n_eval = solve_ignition(sc, earth, fm, day, math.radians(aop_deg))
+        except BurnError as err:
+            raise BurnError(f"{d.isoformat()}: {err}") from None
         solved.append((d, aop_deg, day, t_ign, n_eval))
         tick("solve days")
     ref = next((k for k, (d, *_rest) in enumerate(solved) if d == ref_date), -1)
@@ -304,8 +320,8 @@ def solve_days(sc: PslvWindowScenario, tick: Callable[[str], None] | None = None
             flight, fn = fly_day(
                 sc, earth, fm, day, d.isoformat(), math.radians(aop_deg), t_ign, t_sep, n_eval
             )
-        except ValueError as err:
-            raise UserError(f"{sc.path}: burn: {d.isoformat()}: {err}") from None
+        except BurnError as err:
+            raise BurnError(f"{d.isoformat()}: {err}") from None
         days.append(flight)
         dense.append(fn)
         tick("fly days")

@@ -99,6 +99,7 @@ def at_most(limit: float, unit: str = "") -> AfterValidator:
             raise expected(f"a number <= {shown}")
         return value
 
+    check.at_most = limit  # type: ignore[attr-defined]  # the bound, readable (tests/fuzz)
     return AfterValidator(check)
 
 

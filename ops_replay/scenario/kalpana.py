@@ -11,6 +11,7 @@ IAC-05-C1.7.01, and issue #4 (what the paper leaves open, fitted to its numbers)
 
 from __future__ import annotations
 
+import math
 from datetime import date, datetime
 from typing import Annotated, Any, Literal, Self
 
@@ -55,12 +56,19 @@ __all__ = [
 ]
 
 
-MAX_CANDIDATES = 200_000
+MAX_CANDIDATES = 100_000
 """The most candidate launch times of the year scan (days × search span / candidate_step_min);
 the bundled scans have 33,215."""
+MAX_SENSOR_SAMPLES = 40_000_000
+"""The most Earth-sensor samples of the year scan: candidates × (the orbital period + the
+eclipse search, 2 × search_half_span_min) / sensor.step_s — each candidate is sampled from
+injection to its first apogee and around its next perigee. The bundled scan has 28 million
+(about 5 s of run time); 200,000 candidates or a 1 s step had taken minutes (issue #12)."""
 MAX_LIST = 100
-MAX_RADIUS_KM = 1e6
-"""No orbit reaches beyond 1,000,000 km (about 2.6 × the Moon's distance)."""
+MAX_RADIUS_KM = 1e5
+"""No orbit reaches beyond 100,000 km (2.4 × the geostationary radius): a transfer orbit's
+period, hence the year scan's samples and memory, grows with it (1,000,000 km had needed
+1.5 GB)."""
 MIN_RADIUS_KM = POLAR_RADIUS_M / 1000.0
 
 
@@ -447,6 +455,49 @@ class KalpanaScenario(ScenarioFile):
     @classmethod
     def _unique_cases(cls, items: list[CaseSpec]) -> list[CaseSpec]:
         return unique_by(items, "label", "a label", "cases")
+
+    @model_validator(mode="after")
+    def _sizes(self) -> Self:
+        period_s = self.period_s()
+        if period_s is not None:  # (a state vector of an open orbit is refused by the pipeline)
+            ys = self.year_scan
+            span = ys.search_end_min_of_day - ys.search_start_min_of_day
+            candidates = ys.days * (span / ys.candidate_step_min + 1)
+            per_candidate = (period_s + 2 * 60.0 * self.eclipse.search_half_span_min) / (
+                self.sensor.step_s
+            )
+            check_count(
+                candidates * per_candidate,
+                MAX_SENSOR_SAMPLES,
+                "Earth-sensor samples of the year scan (candidates x (orbital period "
+                f"{period_s / 3600:.1f} h + 2 x eclipse.search_half_span_min) / step_s)",
+                "sensor",
+                "step_s",
+                got=self.sensor.step_s,
+            )
+        return self
+
+    def period_s(self) -> float | None:
+        """The transfer orbit's period (Kepler's third law on its semi-major axis), None for a
+        state vector of an open orbit."""
+        mu = self.constants.mu_m3_s2
+        inj = self.injection
+        if inj.earth_fixed is not None:
+            f = inj.earth_fixed
+            a = 0.5 * (self.constants.equatorial_radius_m + 1e3 * f.perigee_height_km)
+            a += 0.5e3 * f.apogee_radius_km
+        elif inj.elements is not None:
+            a = 1e3 * inj.elements.semi_major_axis_km
+        else:
+            st = inj.state
+            assert st is not None
+            r = 1e3 * math.sqrt(sum(x * x for x in st.r_eci_km))
+            v2 = 1e6 * sum(x * x for x in st.v_eci_km_s)
+            inverse = 2.0 / r - v2 / mu  # vis-viva: 1/a
+            if not inverse > 0.0:
+                return None
+            a = 1.0 / inverse
+        return 2.0 * math.pi * math.sqrt(a**3 / mu)
 
     @model_validator(mode="after")
     def _references(self) -> Self:

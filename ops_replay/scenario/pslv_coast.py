@@ -45,9 +45,15 @@ from .messages import expected
 
 # --- bounds (README, "Scenario bounds") ---------------------------------------------------------
 
-MAX_SAMPLES = 1_000_000
-"""The most samples of the coast (span × sample_rate_hz) and extrapolation steps
-(span / step_s); the bundled coast has 16,000."""
+MAX_SAMPLES = 50_000
+"""The most samples of the coast (span × sample_rate_hz, to separation with a [burn]); the
+bundled coast has 16,000, the flight to separation 22,200. Each costs about 0.2 ms of run time
+(the fuzz suite runs a scenario at each size bound, issue #12): 1,000,000 had taken minutes."""
+MAX_STEPS = 200_000
+"""The most extrapolation steps (span / step_s); the bundled coast has 16,000. About 20 µs each,
+plus, when the step is not the sampling interval, the resampling (≈ 3 ms per node sampled)."""
+MAX_SAMPLE_RATE_HZ = 100.0
+"""The fastest sampling (the radars' 10 Hz in the bundled scenarios)."""
 MAX_FLIGHT_S = 86_400.0
 """Flight times (coast, burn, events, faults, tracks) lie in [-MAX_FLIGHT_S, MAX_FLIGHT_S]."""
 MAX_SPEED_M_S = 20_000.0
@@ -127,7 +133,7 @@ class Constants(ScenarioTable):
 class Coast(ScenarioTable):
     start_s: FlightTime
     end_s: Number
-    sample_rate_hz: Annotated[Number, Field(gt=0), at_most(1000, "Hz")]
+    sample_rate_hz: Annotated[Number, Field(gt=0), at_most(MAX_SAMPLE_RATE_HZ, "Hz")]
 
     @field_validator("end_s")
     @classmethod
@@ -589,7 +595,7 @@ class Scenario(ScenarioFile):
         span = self.coast.end_s - self.coast.start_s
         check_count(
             span / self.extrapolation.step_s,
-            MAX_SAMPLES,
+            MAX_STEPS,
             "extrapolation steps ((coast.end_s - coast.start_s) / step_s)",
             "extrapolation",
             "step_s",

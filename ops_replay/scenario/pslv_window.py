@@ -46,15 +46,25 @@ from .pslv_coast import (
     Visibility,
 )
 
-MAX_DAYS = 366
-"""The most launch days of a window study (a [window] span or a [[days]] list)."""
+MAX_DAYS = 45
+"""The most launch days of a window study (a [window] span or a [[days]] list); the bundled
+window has 23. Each day costs about 0.2 s of run time (its ignition solved and flown): a run
+of 366 days had taken over 4 minutes (the fuzz suite runs a scenario at each bound, issue
+#12)."""
 MAX_CELLS = 60_000
 """The most grid cells of one ship box ((lat span / grid_step_deg + 1) × (lon span / … + 1));
 the bundled boxes have 13,534 and 19,096."""
-MAX_CELL_DAYS = 1_500_000
-"""The most (cell, day) pairs of the grid search over every box (the bundled: 750,490)."""
-MAX_TRAJECTORY_SAMPLES = 200_000
-"""The most samples of one day's trajectory ((separation - search start + post) / step)."""
+MAX_CELL_DAYS = 1_000_000
+"""The most (cell, day) pairs of the grid search over every box (the bundled: 750,490). Timed
+(README, "Scenario bounds"): a run at the bound takes about 1.25 × the bundled window's time,
+2 × with the most samples around each event (MAX_EVENT_SAMPLES)."""
+MAX_TRAJECTORY_SAMPLES = 1_000_000
+"""The most trajectory samples of all days together (days × (separation or the end of the
+ignition search, whichever is later, + post_separation_s − the burn-out time) / sample_step_s);
+the bundled window has 71,760. About 5 µs and 0.5 kB each."""
+MAX_EVENT_SAMPLES = 901
+"""The most samples of the grid search's window around each event (2 × margin_window_s /
+ships.sample_step_s + 1); the bundled window has 451 (±900 s at 4 s)."""
 
 __all__ = [
     "BurnSpec",
@@ -134,16 +144,13 @@ class BurnSpec(ScenarioTable):
             raise expected(
                 "a tolerance >= 1e-10 deg", "aop_tolerance_deg", got=self.aop_tolerance_deg
             )
-        span = max(self.separation_s, self.ignition_search_max_s) - self.ignition_search_min_s
-        check_count(
-            (span + self.post_separation_s) / self.sample_step_s,
-            MAX_TRAJECTORY_SAMPLES,
-            "trajectory samples per day ((separation_s - ignition_search_min_s + "
-            "post_separation_s) / sample_step_s)",
-            "sample_step_s",
-            got=self.sample_step_s,
-        )
         return self
+
+    def samples_per_day(self, burnout_s: float) -> float:
+        """The trajectory samples of one day: from burn-out to separation (or the end of the
+        ignition search, whichever is later) + post_separation_s, at sample_step_s."""
+        end = max(self.separation_s, self.ignition_search_max_s) + self.post_separation_s
+        return (end - burnout_s) / self.sample_step_s
 
 
 class ElementsSpec(ScenarioTable):
@@ -290,6 +297,14 @@ class ShipsSpec(ScenarioTable):
             raise expected("a transit speed when reposition = true", "transit_speed_kn", got=None)
         if self.sample_step_s < 0.01:
             raise expected("a step >= 0.01 s", "sample_step_s", got=self.sample_step_s)
+        check_count(
+            2 * (self.margin_window_s // self.sample_step_s) + 1,
+            MAX_EVENT_SAMPLES,
+            "samples around each event of the grid search (2 x margin_window_s / "
+            "sample_step_s + 1)",
+            "sample_step_s",
+            got=self.sample_step_s,
+        )
         for i, box in enumerate(self.terminals):
             check_count(
                 self.cells(box),
@@ -322,7 +337,7 @@ class PslvWindowScenario(ScenarioFile):
     days: (
         Annotated[
             list[DaySpec],
-            Field(max_length=MAX_DAYS, description="a list of at most 366 [[days]] tables"),
+            Field(max_length=MAX_DAYS, description="a list of at most 45 [[days]] tables"),
         ]
         | None
     ) = None
@@ -363,6 +378,15 @@ class PslvWindowScenario(ScenarioFile):
                 got=self.burnout_state.t_s,
             )
         n_days = len(self.days) if self.days is not None else len(self.window.days())  # type: ignore[union-attr]
+        check_count(
+            self.burn.samples_per_day(self.burnout_state.t_s) * n_days,
+            MAX_TRAJECTORY_SAMPLES,
+            "trajectory samples of all launch days (days x (separation_s + "
+            "post_separation_s - burnout_state.t_s) / sample_step_s)",
+            "burn",
+            "sample_step_s",
+            got=self.burn.sample_step_s,
+        )
         check_count(
             sum(self.ships.cells(b) for b in self.ships.terminals) * n_days,
             MAX_CELL_DAYS,

@@ -168,8 +168,11 @@ def midnights_utc_ns(start: Any, days: int) -> np.ndarray:
 def sun_source(
     sc: KalpanaScenario, orbit: lw.TransferOrbit, day_ns: np.ndarray
 ) -> Callable[[np.ndarray], np.ndarray]:
-    """A tabulated Sun for the scan (every sample of every candidate falls on the table's
-    grid), or the direct formula when the grid would not be regular or would be too large."""
+    """A tabulated Sun for the scan: exact when every sample of every candidate falls on the
+    table's grid; else (steps without a common grid, or one too fine) a table at 60 s
+    interpolated linearly, which errs by at most 1.8e-11 rad in direction (:class:`SunGrid`)
+    against the formula's own 0.01° — the direct formula per sample had made an unaligned
+    step cost four times as much (issue #12)."""
     ys = sc.year_scan
     steps = [
         round(sc.sensor.step_s * NS),
@@ -194,8 +197,12 @@ def sun_source(
     )
     count = int((len(day_ns) * DAY_NS + horizon_s * NS) // step) + 2 if step else 0
     if not step or count > 5_000_000:
-        return sun_xyz_direct
+        step = _INTERPOLATED_SUN_STEP_NS
+        count = int((len(day_ns) * DAY_NS + horizon_s * NS) // step) + 2
     return SunGrid(int(day_ns[0]), step, count).xyz_m
+
+
+_INTERPOLATED_SUN_STEP_NS = 60 * NS
 
 
 def _window_table(
@@ -558,6 +565,12 @@ def build_products(
 ) -> EsscanProducts:
     orbit = transfer_orbit(sc)
     cfg = sensor_config(sc)
+    if not lw.calibration_deadline_grid_s(orbit, cfg) > 0.0:  # nothing to scan before it
+        raise UserError(
+            f"{sc.path}: sensor: gyro_calibration_margin_before_apogee_min: expected less than "
+            f"the time from injection to the first apogee, {orbit.first_apogee_s / 60.0:.1f} "
+            f"min (got {sc.sensor.gyro_calibration_margin_before_apogee_min!r})"
+        )
     day_ns = midnights_utc_ns(sc.year_scan.start_date, sc.year_scan.days)
     scan = year_scan(sc, orbit, cfg, day_ns, progress=progress)
     cases = [
