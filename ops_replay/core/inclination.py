@@ -214,9 +214,12 @@ def favourable_half_width_rad(i_to_rad: float, i_target_rad: float, i_ref_rad: f
     when |ΔΩ| < this (module docstring). π when always cheaper, 0 when never."""
     if i_target_rad == i_ref_rad:
         return 0.0
-    c = (np.cos(i_ref_rad) - np.cos(i_target_rad)) / (
-        np.tan(i_to_rad) * (np.sin(i_target_rad) - np.sin(i_ref_rad))
-    )
+    # An equatorial transfer orbit (i_to = 0) divides by zero: c is ±∞, its limit, and the
+    # clip takes it to 0 or π (found by running a scenario at its bound, issue #12).
+    with np.errstate(divide="ignore"):
+        c = (np.cos(i_ref_rad) - np.cos(i_target_rad)) / (
+            np.tan(i_to_rad) * (np.sin(i_target_rad) - np.sin(i_ref_rad))
+        )
     return float(np.arccos(np.clip(c, -1.0, 1.0)))
 
 

@@ -190,3 +190,12 @@ def test_crossing_burn_search_finds_the_global_minimum() -> None:
         cost = _crossing_burn_cost(grid, r_x, v_r, v_h, theta, RA, MU)
         assert np.all(got <= np.nanmin(cost, axis=0) + 1e-6)  # m/s
         assert np.all(got >= np.nanmin(cost, axis=0) - 1e-3)  # the grid's own resolution
+
+
+def test_favourable_half_width_of_an_equatorial_transfer_orbit_is_its_limit() -> None:
+    """i_to = 0 (its bound) divided by zero with a RuntimeWarning on stderr (found by running
+    the KALPANA scenario at its bounds, issue #12): now silent, and the limit i_to -> 0+."""
+    for i_t, i_ref in ((1.0, 0.1), (0.1, 1.0), (2.0, 0.5)):
+        got = favourable_half_width_rad(0.0, i_t * DEG, i_ref * DEG)
+        assert got == favourable_half_width_rad(1e-12, i_t * DEG, i_ref * DEG)
+        assert got in (0.0, math.pi)
