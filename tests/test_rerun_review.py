@@ -31,3 +31,33 @@ def test_month_ticks_on_the_first_of_each_month():
     pos, labels = review.month_ticks(days.astype(np.int64))
     assert labels[0] == "Jan" and labels[-1] == "Dec" and len(labels) == 12
     assert pos[1] == 31.0  # Feb 1 is the 32nd date
+
+
+def test_a_chart_of_one_point_is_centred_and_finite(tmp_path):
+    """A one-day year scan (year_scan.days = 1, its bound) gave x_range (0, 0): a division by
+    zero, a RuntimeWarning on stderr and NaN positions (found by running at the bounds)."""
+    import rerun as rr
+
+    from ops_replay.sinks.rerun.read import read_all
+
+    path = tmp_path / "chart.rrd"
+    rec = rr.RecordingStream("ops-replay-test-chart")
+    rec.save(path)
+    one = review.ChartSeries("es start", np.array([0.0]), np.array([42.0]), (255, 0, 0))
+    review.log_chart(rec, "/chart", [one], x_range=(0.0, 0.0), x_ticks=(np.array([0.0]), ["1 Jan"]),
+                     y_unit="min")  # fmt: skip
+    rec.flush()
+    rec.disconnect()
+    frames = read_all(path)
+    points = [
+        np.asarray(v, float)
+        for (entity, _), df in frames.items()
+        if entity.startswith("/chart")
+        for col in df.columns
+        if col.endswith(("positions", "strips"))
+        for cell in df[col].to_list()
+        for v in cell
+    ]
+    assert points and all(np.isfinite(p).all() for p in points)
+    series = np.concatenate([p.reshape(-1, 2) for p in points])
+    assert review.PLOT_W / 2 in series[:, 0]  # the point sits in the middle

@@ -230,6 +230,8 @@ def log_chart(
     (labelled points), ``series/{k}`` (one line strip per series, gaps at NaN) and ``legend``
     (one label per series in its colour, right of the plot area: it never covers the data)."""
     x0, x1 = x_range
+    if not x1 > x0:  # one point (a year scan of one day): centred in a span of 1
+        x0, x1 = x0 - 0.5, x0 + 0.5
     ys = np.concatenate([np.asarray(s.y, float) for s in series]) if series else np.zeros(0)
     ys = ys[np.isfinite(ys)]
     lo, hi = (float(ys.min()), float(ys.max())) if ys.size else (0.0, 1.0)
