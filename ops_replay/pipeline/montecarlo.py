@@ -604,9 +604,10 @@ def execute(
 ) -> int:
     from ..report.montecarlo import print_summary
     from ..report.progress import progress_bar, say
-    from ..sinks.atomic import check_output_folder, check_output_path
+    from ..sinks.atomic import atomic_group, check_output_folder, check_output_path
     from ..sinks.json_file import write_montecarlo
     from ..sinks.rerun.montecarlo import write_recording
+    from . import numeric_failures
     from .engine import open_engine
 
     if not 1 <= runs <= MAX_RUNS:
@@ -619,7 +620,7 @@ def execute(
     check_output_folder(out_dir / sc.name)
     ctx = campaign_context(sc)
     with open_engine(workers, scheduler, say=None if quiet else say) as engine:
-        with progress_bar(runs, quiet=quiet, unit="runs") as advance:
+        with progress_bar(runs, quiet=quiet, unit="runs") as advance, numeric_failures(sc):
             products = run_campaign(
                 sc,
                 runs,
@@ -635,9 +636,11 @@ def execute(
             f"{sc.path}: the Monte Carlo gave a non-finite number for {bad[0]}{more} in "
             "montecarlo.json; nothing was written (an input outside what the models hold?)"
         )
-    try:
-        path = write_montecarlo(products, out_dir / sc.name)
-        write_recording(products, rrd_path)
+    try:  # one atomic group: a failure in either leaves neither (numeric ones: one line)
+        with numeric_failures(sc, "while writing the outputs; nothing was written"):
+            with atomic_group():
+                path = write_montecarlo(products, out_dir / sc.name)
+                write_recording(products, rrd_path)
     except OSError as err:
         raise OutputError(
             f"{out_dir}: cannot write the Monte Carlo results: {err.strerror or err}"
