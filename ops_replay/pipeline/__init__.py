@@ -113,7 +113,7 @@ def run_study(
         # sink (a numeric one is one line, exit 2) leaves none of them.
         from concurrent.futures import ThreadPoolExecutor
 
-        new_folder = not table_dir.exists()
+        existing = _folders(table_dir)
         try:
             with numeric_failures(sc, "while writing the outputs; nothing was written"):
                 with atomic_group(), ThreadPoolExecutor(max_workers=1) as pool:
@@ -122,9 +122,7 @@ def run_study(
                         write_recording(products, rrd_path)
                     tables.result()  # re-raises the tables' failure
         except BaseException:
-            if new_folder:  # the folder this run made, left empty
-                with contextlib.suppress(OSError):
-                    table_dir.rmdir()
+            _remove_new_empty_folders(table_dir, existing)  # its own (oem/, opm/), left empty
             raise
         advance("tables")
         advance("recording")
@@ -133,6 +131,29 @@ def run_study(
     if viewer is not None:  # streams to the viewer and writes the .rrd; "serve" blocks until ^C
         write_recording(products, rrd_path, viewer=viewer, port=port)
     return products
+
+
+def _folders(folder: Path) -> set[str]:
+    """The folders at and under ``folder`` now (none if it does not exist)."""
+    import os
+
+    if not folder.is_dir():
+        return set()
+    return {root for root, _d, _f in os.walk(folder, followlinks=False)}
+
+
+def _remove_new_empty_folders(folder: Path, existing: set[str]) -> None:
+    """After a failed write: remove the folders at and under ``folder`` that the run made
+    (not in ``existing``) and that are empty, deepest first — never a file, never a folder
+    that was there before."""
+    import os
+
+    if not folder.is_dir() or folder.is_symlink():
+        return
+    for root, _dirs, _files in os.walk(folder, topdown=False, followlinks=False):
+        if root not in existing:
+            with contextlib.suppress(OSError):
+                os.rmdir(root)
 
 
 _NUMERIC_LIBRARIES = ("numpy", "scipy")
