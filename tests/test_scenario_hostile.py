@@ -116,14 +116,14 @@ def test_window_last_date_9999_is_refused(tmp_path, capsys) -> None:
     _refused(capsys, ["validate", str(path)], str(path), "window.last_date", "2200-12-31")
 
 
-def test_window_45_days_inside_46_outside(tmp_path, capsys) -> None:
-    # 2013-10-28 + 44 days = 2013-12-11 (45 days); the grid-cell budget then blames the step.
+def test_window_30_days_inside_31_outside(tmp_path, capsys) -> None:
+    # 2013-10-28 + 29 days = 2013-11-26: 30 days (x 32,630 cells = 978,900 cells x days).
     # (366 days had been accepted, and a run of them took over 4 minutes.)
-    inside = _variant(tmp_path, WINDOW, 'last_date = "2013-11-19"', 'last_date = "2013-12-11"')
-    line = _refused(capsys, ["validate", str(inside)], "ships.grid_step_deg")
-    assert "at most 45 launch days" not in line
-    outside = _variant(tmp_path, WINDOW, 'last_date = "2013-11-19"', 'last_date = "2013-12-12"')
-    _refused(capsys, ["validate", str(outside)], "window.last_date", "at most 45 launch days")
+    _valid(
+        capsys, _variant(tmp_path, WINDOW, 'last_date = "2013-11-19"', 'last_date = "2013-11-26"')
+    )
+    outside = _variant(tmp_path, WINDOW, 'last_date = "2013-11-19"', 'last_date = "2013-11-27"')
+    _refused(capsys, ["validate", str(outside)], "window.last_date", "at most 30 launch days")
 
 
 def test_window_cells_times_days_inside_and_outside(tmp_path, capsys) -> None:
@@ -156,13 +156,13 @@ def test_window_event_samples_inside_and_outside(tmp_path, capsys) -> None:
 
 def test_extrapolation_step_1e_9_s(tmp_path, capsys) -> None:
     path = _variant(tmp_path, COAST, "step_s = 0.1", "step_s = 1e-9")
-    _refused(capsys, ["validate", str(path)], str(path), "extrapolation.step_s", "200,000")
+    _refused(capsys, ["validate", str(path)], str(path), "extrapolation.step_s", "100,000")
 
 
 def test_extrapolation_step_just_inside_and_outside(tmp_path, capsys) -> None:
-    # the coast spans 1600 s: 200,000 steps at 8e-3 s
-    _valid(capsys, _variant(tmp_path, COAST, "step_s = 0.1", "step_s = 8e-3"))
-    path = _variant(tmp_path, COAST, "step_s = 0.1", "step_s = 7.99e-3")
+    # the coast spans 1600 s: 100,000 steps at 1.6e-2 s
+    _valid(capsys, _variant(tmp_path, COAST, "step_s = 0.1", "step_s = 1.6e-2"))
+    path = _variant(tmp_path, COAST, "step_s = 0.1", "step_s = 1.599e-2")
     _refused(capsys, ["validate", str(path)], "extrapolation.step_s")
 
 
@@ -174,18 +174,18 @@ def test_sample_rate_1000_hz(tmp_path, capsys) -> None:
         _refused(capsys, ["validate", str(path)], str(path), "coast.sample_rate_hz", "100 Hz")
 
 
-def test_sample_rate_31_25_hz_inside_31_3_outside(tmp_path, capsys) -> None:
-    # 1600 s x 31.25 Hz = 50,000 samples
-    _valid(capsys, _variant(tmp_path, COAST, "sample_rate_hz = 10.0", "sample_rate_hz = 31.25"))
-    path = _variant(tmp_path, COAST, "sample_rate_hz = 10.0", "sample_rate_hz = 31.3")
-    _refused(capsys, ["validate", str(path)], "coast.sample_rate_hz", "50,000 samples")
+def test_sample_rate_18_75_hz_inside_18_8_outside(tmp_path, capsys) -> None:
+    # 1600 s x 18.75 Hz = 30,000 samples
+    _valid(capsys, _variant(tmp_path, COAST, "sample_rate_hz = 10.0", "sample_rate_hz = 18.75"))
+    path = _variant(tmp_path, COAST, "sample_rate_hz = 10.0", "sample_rate_hz = 18.8")
+    _refused(capsys, ["validate", str(path)], "coast.sample_rate_hz", "30,000 samples")
 
 
 def test_a_one_day_coast_is_refused(tmp_path, capsys) -> None:
     """end_s = 86400 s (a flight time inside its bound) is 860,000 samples at 10 Hz: the run
     had not ended in 4 minutes."""
     path = _variant(tmp_path, COAST, "end_s = 2005.0", "end_s = 86400.0")
-    _refused(capsys, ["validate", str(path)], "coast.sample_rate_hz", "50,000 samples")
+    _refused(capsys, ["validate", str(path)], "coast.sample_rate_hz", "30,000 samples")
 
 
 def test_kalpana_candidate_step_1e_6_min(tmp_path, capsys) -> None:

@@ -186,3 +186,68 @@ def kepler_universal(
     rv = f[:, None] * r0 + g[:, None] * v0
     vv = fdot[:, None] * r0 + gdot[:, None] * v0
     return rv, vv
+
+
+def kepler_universal_many(
+    r0_m, v0_m_s, dt_s, mu: float = MU_EARTH_M3_S2, tol: float = 1e-13, max_iter: int = 60
+):
+    """:func:`kepler_universal` for N initial states at once: r0 (N, 3), v0 (N, 3), Δt (N,);
+    returns r (N, 3), v (N, 3). The same algorithm element by element — each its own conic
+    (ellipse, parabola, hyperbola) for the first guess of χ, the same Newton iteration — until
+    every element has converged; one call instead of one per state (resampling an
+    extrapolation at another rate called it per node: ≈ 0.5 ms each)."""
+    r0 = np.asarray(r0_m, float).reshape(-1, 3)
+    v0 = np.asarray(v0_m_s, float).reshape(-1, 3)
+    dt = np.asarray(dt_s, float).reshape(-1)
+    sqmu = np.sqrt(mu)
+    r0n = np.sqrt(np.einsum("ij,ij->i", r0, r0))
+    v0n2 = np.einsum("ij,ij->i", v0, v0)
+    rdotv = np.einsum("ij,ij->i", r0, v0)
+    alpha = -v0n2 / mu + 2.0 / r0n  # 1/a
+    chi = np.zeros_like(dt)
+    ell = alpha > 1e-12
+    par = np.abs(alpha) <= 1e-12
+    hyp = ~(ell | par)
+    chi[ell] = sqmu * dt[ell] * alpha[ell]
+    if par.any():
+        h = np.cross(r0[par], v0[par])
+        p = np.einsum("ij,ij->i", h, h) / mu
+        s = 0.5 * np.arctan(1.0 / (3.0 * np.sqrt(mu / p**3) * dt[par]))
+        w = np.arctan(np.tan(s) ** (1.0 / 3.0))
+        chi[par] = np.sqrt(p) * 2.0 / np.tan(2.0 * w)
+    if hyp.any():
+        a = 1.0 / alpha[hyp]
+        d = dt[hyp]
+        # Δt = 0 would give log(0)·0 = NaN: χ = 0 there (Vallado's KEPLER returns r0, v0).
+        nz = d != 0.0
+        dtn = np.where(nz, d, 1.0)
+        sgn = np.sign(dtn)
+        guess = (
+            sgn
+            * np.sqrt(-a)
+            * np.log(
+                (-2.0 * mu * alpha[hyp] * dtn)
+                / (rdotv[hyp] + sgn * np.sqrt(-mu * a) * (1.0 - r0n[hyp] * alpha[hyp]))
+            )
+        )
+        chi[hyp] = np.where(nz, guess, 0.0)
+    for _ in range(max_iter):
+        psi = chi * chi * alpha
+        c2, c3 = stumpff_c2_c3(psi)
+        r = chi * chi * c2 + rdotv / sqmu * chi * (1.0 - psi * c3) + r0n * (1.0 - psi * c2)
+        dchi = (
+            sqmu * dt - chi**3 * c3 - rdotv / sqmu * chi * chi * c2 - r0n * chi * (1.0 - psi * c3)
+        ) / r
+        chi = chi + dchi
+        if np.all(np.abs(dchi) < tol * np.maximum(1.0, np.abs(chi))):
+            break
+    psi = chi * chi * alpha
+    c2, c3 = stumpff_c2_c3(psi)
+    r = chi * chi * c2 + rdotv / sqmu * chi * (1.0 - psi * c3) + r0n * (1.0 - psi * c2)
+    f = 1.0 - chi * chi / r0n * c2
+    g = dt - chi**3 / sqmu * c3
+    gdot = 1.0 - chi * chi / r * c2
+    fdot = sqmu / (r * r0n) * chi * (psi * c3 - 1.0)
+    rv = f[:, None] * r0 + g[:, None] * v0
+    vv = fdot[:, None] * r0 + gdot[:, None] * v0
+    return rv, vv

@@ -31,7 +31,7 @@ from ..core import frames
 from ..core.constants import C_M_S
 from ..core.dynamics import propagate
 from ..core.extrapolation import trajex
-from ..core.kepler import elements_from_state, kepler_universal
+from ..core.kepler import elements_from_state, kepler_universal, kepler_universal_many
 from ..core.liftoff import LiftoffFrame
 from ..products import (
     CoastProducts,
@@ -106,13 +106,9 @@ def extrapolate(
 
 def _resample(t_nodes, r, v, t, mu):
     idx = np.clip(np.searchsorted(t_nodes, t, side="right") - 1, 0, len(t_nodes) - 1)
-    r_out = np.empty((len(t), 3))
-    v_out = np.empty((len(t), 3))
-    for k in np.unique(idx):
-        sel = idx == k
-        rr, vv = kepler_universal(r[k], v[k], t[sel] - t_nodes[k], mu)
-        r_out[sel], v_out[sel] = rr, vv
-    return r_out, v_out
+    # every sample from its node in one vectorised call (one call per node had cost ≈ 3 ms
+    # per node over the chains × models: a minute for the coast at 20 Hz; issue #12)
+    return kepler_universal_many(r[idx], v[idx], t - t_nodes[idx], mu)
 
 
 def pointing_errors(

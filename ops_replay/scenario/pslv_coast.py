@@ -45,13 +45,13 @@ from .messages import expected
 
 # --- bounds (README, "Scenario bounds") ---------------------------------------------------------
 
-MAX_SAMPLES = 50_000
+MAX_SAMPLES = 30_000
 """The most samples of the coast (span × sample_rate_hz, to separation with a [burn]); the
-bundled coast has 16,000, the flight to separation 22,200. Each costs about 0.2 ms of run time
+bundled coast has 16,000, the flight to separation 22,200. Each costs about 0.1 ms of run time
 (the fuzz suite runs a scenario at each size bound, issue #12): 1,000,000 had taken minutes."""
-MAX_STEPS = 200_000
-"""The most extrapolation steps (span / step_s); the bundled coast has 16,000. About 20 µs each,
-plus, when the step is not the sampling interval, the resampling (≈ 3 ms per node sampled)."""
+MAX_STEPS = 100_000
+"""The most extrapolation steps (span / step_s); the bundled coast has 16,000. About 30 µs each
+over the chains × models (the recurrence is sequential)."""
 MAX_SAMPLE_RATE_HZ = 100.0
 """The fastest sampling (the radars' 10 Hz in the bundled scenarios)."""
 MAX_FLIGHT_S = 86_400.0

@@ -46,14 +46,14 @@ from .pslv_coast import (
     Visibility,
 )
 
-MAX_DAYS = 45
+MAX_DAYS = 30
 """The most launch days of a window study (a [window] span or a [[days]] list); the bundled
 window has 23. Each day costs about 0.2 s of run time (its ignition solved and flown): a run
 of 366 days had taken over 4 minutes (the fuzz suite runs a scenario at each bound, issue
 #12)."""
-MAX_CELLS = 60_000
+MAX_CELLS = 40_000
 """The most grid cells of one ship box ((lat span / grid_step_deg + 1) × (lon span / … + 1));
-the bundled boxes have 13,534 and 19,096."""
+the bundled boxes have 13,534 and 19,096. About 0.1 ms each besides the days' search."""
 MAX_CELL_DAYS = 1_000_000
 """The most (cell, day) pairs of the grid search over every box (the bundled: 750,490). Timed
 (README, "Scenario bounds"): a run at the bound takes about 1.25 × the bundled window's time,
@@ -337,7 +337,7 @@ class PslvWindowScenario(ScenarioFile):
     days: (
         Annotated[
             list[DaySpec],
-            Field(max_length=MAX_DAYS, description="a list of at most 45 [[days]] tables"),
+            Field(max_length=MAX_DAYS, description="a list of at most 30 [[days]] tables"),
         ]
         | None
     ) = None

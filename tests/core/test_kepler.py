@@ -366,3 +366,32 @@ def test_elements_near_0_and_pi_to_round_off(i_rad, argp_rad, nu_rad):
     back = kepler.elements_from_state(*kepler.state_from_elements(el))
     for got, want in ((back.i_rad, i_rad), (back.argp_rad, argp_rad), (back.nu_rad, nu_rad)):
         assert abs(got - want) < 1e-13
+
+
+def test_kepler_universal_many_is_the_scalar_algorithm_per_state() -> None:
+    """Ellipses, hyperbolas and a near-parabola, Δt of both signs and 0, in one call: each row
+    as the one-state function gives it, to rounding (1e-12 relative); and energy and
+    angular momentum kept (an independent check)."""
+    rng = np.random.default_rng(7)
+    mu = 3.986004418e14
+    rows = []
+    for speed in [6500.0, 7800.0, 9000.0, 11_000.0, 14_000.0]:  # below and above escape
+        r0 = rng.normal(size=3)
+        r0 *= 7.0e6 / np.linalg.norm(r0)
+        v0 = np.cross(r0, rng.normal(size=3))
+        v0 *= speed / np.linalg.norm(v0)
+        for dt in (-900.0, 0.0, 0.05, 37.5, 5400.0):
+            rows.append((r0, v0, dt))
+    r0 = np.array([7.0e6, 0.0, 0.0])
+    rows.append((r0, np.array([0.0, math.sqrt(2 * mu / 7.0e6), 0.0]), 600.0))  # parabola
+    r0s, v0s, dts = (np.array(x) for x in zip(*rows, strict=True))
+    r, v = kepler.kepler_universal_many(r0s, v0s, dts, mu)
+    for k, (a, b, dt) in enumerate(rows):
+        rk, vk = kepler.kepler_universal(a, b, [dt], mu)
+        # rounding only: 1e-12 of the distance (1e-5 m at 1e7 m) and of the speed
+        np.testing.assert_allclose(r[k], rk[0], rtol=0, atol=1e-12 * np.linalg.norm(rk[0]))
+        np.testing.assert_allclose(v[k], vk[0], rtol=0, atol=1e-12 * np.linalg.norm(vk[0]))
+    energy0 = 0.5 * np.sum(v0s**2, axis=1) - mu / np.linalg.norm(r0s, axis=1)
+    energy = 0.5 * np.sum(v**2, axis=1) - mu / np.linalg.norm(r, axis=1)
+    np.testing.assert_allclose(energy, energy0, rtol=1e-10)
+    np.testing.assert_allclose(np.cross(r, v), np.cross(r0s, v0s), rtol=1e-10)
