@@ -3,9 +3,16 @@ its own stage (``python -m pytest tests/fuzz -m fuzz``) and its other test stage
 seed is ``OPS_REPLAY_FUZZ_SEED`` (default :data:`DEFAULT_SEED`); the case lists are a function
 of it. The outcome counts are printed at the end of the session.
 
+The families: mutated scenarios through ``validate`` (:mod:`.test_fuzz_scenarios`), scenarios
+at their bounds through ``run`` (:mod:`.test_fuzz_bounds`), damaged captures through
+``read_capture`` (:mod:`.test_fuzz_captures`) and through ``replay`` in a subprocess
+(:mod:`.test_fuzz_replays`); the harness itself (:mod:`.test_fuzz_harness`). In-process cases
+run in children of a fork server (:mod:`.harness`), never forked from this process.
+
 The regression cases of issue #12 are not repeated here: each is a named test in
 ``tests/test_scenario_hostile.py`` (scenarios, replay options), ``tests/capture/test_losses.py``
-and ``tests/capture/test_replay_losses.py`` (captures) and ``tests/test_atomic_outputs.py``."""
+and ``tests/capture/test_replay_losses.py`` (captures) and ``tests/test_atomic_outputs.py``;
+every heavy size case of the bound runs is run by ``tests/acceptance/test_bounds_run.py``."""
 
 from __future__ import annotations
 
@@ -40,39 +47,6 @@ def pytest_terminal_summary(terminalreporter) -> None:
 SHORT_SCENARIO = HERE / "short_coast.toml"
 
 
-def capture_digest(capture) -> str:
-    """A digest of everything a capture decodes to but its damage report."""
-    import dataclasses
-    import hashlib
-
-    import numpy as np
-
-    h = hashlib.sha256()
-
-    def walk(value) -> None:
-        if isinstance(value, np.ndarray):
-            h.update(str(value.dtype).encode() + str(value.shape).encode())
-            h.update(np.ascontiguousarray(value).tobytes())
-        elif dataclasses.is_dataclass(value) and not isinstance(value, type):
-            for f in dataclasses.fields(value):
-                if f.name != "damage":
-                    h.update(f.name.encode())
-                    walk(getattr(value, f.name))
-        elif isinstance(value, dict):
-            for k in sorted(value, key=str):
-                h.update(repr(k).encode())
-                walk(value[k])
-        elif isinstance(value, list | tuple):
-            h.update(f"[{len(value)}".encode())
-            for v in value:
-                walk(v)
-        else:
-            h.update(repr(value).encode())
-
-    walk(capture)
-    return h.hexdigest()
-
-
 @pytest.fixture(scope="session")
 def fuzz_base(tmp_path_factory):
     """One fresh capture of :data:`SHORT_SCENARIO` (``capture`` in-process), re-chunked at
@@ -84,6 +58,7 @@ def fuzz_base(tmp_path_factory):
     from ops_replay.sinks.mcap_read import read_capture
 
     from ..capture.damage import rewrite
+    from .cases import capture_digest
 
     folder = tmp_path_factory.mktemp("fuzz_base")
     fresh = folder / "fresh.mcap"

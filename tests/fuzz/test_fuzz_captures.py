@@ -8,33 +8,13 @@ from __future__ import annotations
 
 import pytest
 
-from ops_replay.errors import UserError
-from ops_replay.sinks.mcap_read import read_capture
-
 from .capture_cases import capture_cases
-from .conftest import OUTCOMES, SEED, capture_digest
+from .cases import read_case
+from .conftest import OUTCOMES, SEED
 from .harness import run_many
 
 N_CAPTURE_CASES = 330
 _IDS = [f"case{i:03d}" for i in range(N_CAPTURE_CASES)]
-
-
-def _read(path):
-    def case() -> dict:
-        try:
-            capture = read_capture(path)
-        except UserError as err:
-            return {"outcome": "refused", "message": str(err)}
-        d = capture.damage
-        return {
-            "outcome": "read",
-            "damaged": d.damaged,
-            "lost": d.messages_lost,
-            "unverified": len(d.unverified),
-            "digest": capture_digest(capture),
-        }
-
-    return case
 
 
 @pytest.fixture(scope="module")
@@ -43,7 +23,7 @@ def results(fuzz_base, tmp_path_factory) -> list[tuple]:
     folder = tmp_path_factory.mktemp("fuzz_captures")
     cases = capture_cases(base, SEED, N_CAPTURE_CASES)
     paths = [case.make(base, folder / f"{i:03d}.mcap") for i, case in enumerate(cases)]
-    got = run_many([_read(path) for path in paths])
+    got = run_many([(read_case, (str(path),)) for path in paths])
     family = OUTCOMES["capture mutations (read_capture)"]
     for r in got:
         if r["outcome"] == "read":

@@ -7,45 +7,20 @@ from __future__ import annotations
 
 import pytest
 
-from ops_replay.cli import main
-from ops_replay.errors import MAX_MESSAGE_CHARS
-
+from .cases import MAX_LINE, validate_case
 from .conftest import OUTCOMES, SEED
 from .harness import run_many
-from .scenario_cases import BASES, SCENARIOS, scenario_cases
+from .scenario_cases import SCENARIOS, scenario_cases
 
 N_SCENARIO_CASES = 320
 CASES = scenario_cases(SEED, N_SCENARIO_CASES)
-MAX_LINE = len("ops-replay: ") + MAX_MESSAGE_CHARS + len("… (1000000 more characters cut)")
 
 
 @pytest.fixture(scope="module")
-def _warm() -> None:
-    """Each base validated once here, so that the modules it imports lazily are imported
-    before the cases fork (else every child imports them again)."""
-    import contextlib
-    import io
-
-    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(io.StringIO()):
-        for base in BASES.values():
-            assert main(["validate", str(base)]) == 0
-
-
-def _validate(path):
-    def case() -> dict:
-        import sys
-
-        code = main(["validate", str(path)])
-        return {"outcome": "exit", "code": code, "err": sys.stderr.getvalue()}
-
-    return case
-
-
-@pytest.fixture(scope="module")
-def results(_warm, tmp_path_factory) -> list[tuple]:
+def results(tmp_path_factory) -> list[tuple]:
     folder = tmp_path_factory.mktemp("fuzz_scenarios")
     paths = [case.write(folder / f"{i:03d}") for i, case in enumerate(CASES)]
-    got = run_many([_validate(path) for path in paths])
+    got = run_many([(validate_case, (str(path),)) for path in paths])
     for r in got:
         OUTCOMES["scenario mutations (validate)"][
             f"exit {r['code']}" if r["outcome"] == "exit" else r["outcome"]
