@@ -24,12 +24,18 @@ RECORDINGS = [
     ("pslv_window", "pslv_c25_window.rrd"),
     ("montecarlo", "pslv_c25_coast_montecarlo.rrd"),
     ("live_replay", "live/pslv_c25_coast_live.rrd"),
+    ("tdm_replay_bare", "tdm_bare/pslv_c25_coast.rrd"),
 ]
+W3B = "w3b/w3b.rrd"
+"""The W3B orbit-tracking recording: made by .ci/run's W3B stage (a tool, then a replay), not a
+BUNDLED command; checked with the others when the CI outputs are shared."""
 
 
 @pytest.fixture(scope="module")
 def report(bundled) -> dict:
     paths = [bundled(key) / name for key, name in RECORDINGS]
+    if bundled.shared:
+        paths.append(bundled.out / W3B)
     screens = bundled.out / "screens"
     made = screens / "report.json"
     if not bundled.shared or not made.is_file():
@@ -41,7 +47,9 @@ def report(bundled) -> dict:
 
 def test_every_bundled_kind_of_recording_was_checked(report, bundled):
     checked = [Path(r["path"]).resolve() for r in report["recordings"]]
-    assert checked == [(bundled.out / name).resolve() for _, name in RECORDINGS]
+    expected = [(bundled.out / name).resolve() for _, name in RECORDINGS]
+    expected += [(bundled.out / W3B).resolve()] if bundled.shared else []
+    assert checked == expected
 
 
 def test_no_view_is_empty_or_warns(report):

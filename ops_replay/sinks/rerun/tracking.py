@@ -792,24 +792,22 @@ def filter_figure_views(products: CoastProducts, station: str, filter_name: str)
     )
     views: list[rrb.View | None] = []
     if not has_truth:
+        # One view per component (range in m, angles in mrad — or ENU m for lkf_ca): each on
+        # its own scale, where one view of all three would put metres and milliradians on one
+        # axis in one colour.
         components = _RESIDUAL_COMPONENTS.get(filter_name, _RESIDUALS_AER)
-        res = [
-            (leaf, _finite(t, est.residual[:, k] * sc))
-            for k, (leaf, sc, _) in enumerate(components)
-        ]
-        res = [(leaf, s) for leaf, s in res if s[0].size]
-        if res:
-            origin = paths.residual(station, filter_name)
+        for k, (leaf, sc, unit) in enumerate(components):
+            series = _finite(t, est.residual[:, k] * sc)
+            if not series[0].size:
+                continue
+            path = paths.residual(station, filter_name, leaf)
             views.append(
                 style.time_series_view(
-                    origin,
-                    f"{label} residuals (innovations), no truth in capture",
-                    [s for _, s in res],
+                    path,
+                    f"{label} innovation {unit}, no truth in capture",
+                    [series],
                     span,
-                    contents=[
-                        paths.relative(origin, paths.residual(station, filter_name, leaf))
-                        for leaf, _ in res
-                    ],
+                    contents=["$origin"],
                 )
             )
         return [v for v in (*views, nis) if v is not None]
@@ -893,9 +891,10 @@ def filter_figure_views(products: CoastProducts, station: str, filter_name: str)
 
 def filter_tab(products: CoastProducts, station: str, filter_name: str) -> rrb.Container:
     primary = filter_name == primary_filter(products)
+    views = filter_figure_views(products, station, filter_name)
     return rrb.Grid(
-        *filter_figure_views(products, station, filter_name),
-        grid_columns=3,
+        *views,
+        grid_columns=2 if len(views) == 4 else 3,  # no truth: 3 innovations + NIS, a 2 × 2
         name=f"{style.filter_label(filter_name)}{' (primary)' if primary else ''}",
     )
 
