@@ -807,7 +807,7 @@ def filter_figure_views(products: CoastProducts, station: str, filter_name: str)
                     f"{label} innovation {unit}, no truth in capture",
                     [series],
                     span,
-                    contents=["$origin"],
+                    contents=[paths.include(path)],
                 )
             )
         return [v for v in (*views, nis) if v is not None]
