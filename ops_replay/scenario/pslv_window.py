@@ -57,7 +57,7 @@ the bundled boxes have 13,534 and 19,096. About 0.1 ms each besides the days' se
 MAX_CELL_DAYS = 1_000_000
 """The most (cell, day) pairs of the grid search over every box (the bundled: 750,490). Timed
 (README, "Scenario bounds"): a run at the bound takes about 1.3 × the bundled window's time,
-2 × with the most samples around each event (MAX_EVENT_SAMPLES); validate, 1 s."""
+2 × with the most samples around each event (MAX_EVENT_SAMPLES); validate, under 1 s."""
 MAX_TRAJECTORY_SAMPLES = 1_000_000
 """The most trajectory samples of all days together (days × (separation or the end of the
 ignition search, whichever is later, + post_separation_s − the burn-out time) / sample_step_s);
