@@ -232,9 +232,15 @@ def write_streams(
         sink = serve_sink(port)
     rec = new()
     rec.set_sinks(sink, default_blueprint=bp)
+    severed: RuntimeError | None = None
     try:
-        send(rec)
-        rec.flush()
+        try:
+            send(rec)
+            rec.flush()
+        except RuntimeError as err:  # the viewer went away mid-stream (e.g. no graphics adapter)
+            if spawned is None:
+                raise
+            severed = err
         if viewer == "serve":
             print(
                 f"Serving; connect with: {connect_command(sink.uri)}  (Ctrl-C to stop)",
@@ -252,6 +258,8 @@ def write_streams(
         spawned.release()
         if failure is not None:
             raise ViewerError(f"{failure}; the .rrd file is written")
+        if severed is not None:
+            raise ViewerError(f"the viewer connection failed ({severed}); the .rrd file is written")
     return rrd_path
 
 
