@@ -166,26 +166,7 @@ def kepler_universal(
             )
         )
         chi = np.where(nz, chi, 0.0)
-    for _ in range(max_iter):
-        psi = chi * chi * alpha
-        c2, c3 = stumpff_c2_c3(psi)
-        r = chi * chi * c2 + rdotv / sqmu * chi * (1.0 - psi * c3) + r0n * (1.0 - psi * c2)
-        dchi = (
-            sqmu * dt - chi**3 * c3 - rdotv / sqmu * chi * chi * c2 - r0n * chi * (1.0 - psi * c3)
-        ) / r
-        chi = chi + dchi
-        if np.all(np.abs(dchi) < tol * np.maximum(1.0, np.abs(chi))):
-            break
-    psi = chi * chi * alpha
-    c2, c3 = stumpff_c2_c3(psi)
-    r = chi * chi * c2 + rdotv / sqmu * chi * (1.0 - psi * c3) + r0n * (1.0 - psi * c2)
-    f = 1.0 - chi * chi / r0n * c2
-    g = dt - chi**3 / sqmu * c3
-    gdot = 1.0 - chi * chi / r * c2
-    fdot = sqmu / (r * r0n) * chi * (psi * c3 - 1.0)
-    rv = f[:, None] * r0 + g[:, None] * v0
-    vv = fdot[:, None] * r0 + gdot[:, None] * v0
-    return rv, vv
+    return _newton_f_g(chi, alpha, r0, v0, r0n, rdotv, dt, sqmu, tol, max_iter)
 
 
 def kepler_universal_many(
@@ -231,6 +212,13 @@ def kepler_universal_many(
             )
         )
         chi[hyp] = np.where(nz, guess, 0.0)
+    return _newton_f_g(chi, alpha, r0, v0, r0n, rdotv, dt, sqmu, tol, max_iter)
+
+
+def _newton_f_g(chi, alpha, r0, v0, r0n, rdotv, dt, sqmu, tol, max_iter):
+    """The universal-variable Newton iteration on χ from its first guess, then the f and g
+    functions (Vallado 4th ed. Alg. 8): shared by :func:`kepler_universal` and
+    :func:`kepler_universal_many`."""
     for _ in range(max_iter):
         psi = chi * chi * alpha
         c2, c3 = stumpff_c2_c3(psi)
