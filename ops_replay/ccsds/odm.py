@@ -65,6 +65,19 @@ __all__ = [
 # §3.2.3.3 (REF_FRAME values) and the SANA celestial-body reference frames the examples use
 # (annex B, subsection B4): J2000 is Orekit's and the 2009 silver book's name of EME2000,
 # ITRF1993/ITRF1997 the registry's spelling of ITRF-93/ITRF-97.
+ITRF_FRAMES = (
+    "ITRF",
+    "ITRF-93",
+    "ITRF-97",
+    "ITRF1993",
+    "ITRF1997",
+    "ITRF2000",
+    "ITRF2005",
+    "ITRF2008",
+    "ITRF2014",
+    "ITRF2020",
+)
+"""The ITRF realisations REF_FRAME may name (Earth-fixed)."""
 REF_FRAMES = frozenset(
     {
         "EME2000",
@@ -78,16 +91,7 @@ REF_FRAMES = frozenset(
         "GRC",
         "TDR",
         "MCI",
-        "ITRF",
-        "ITRF-93",
-        "ITRF-97",
-        "ITRF1993",
-        "ITRF1997",
-        "ITRF2000",
-        "ITRF2005",
-        "ITRF2008",
-        "ITRF2014",
-        "ITRF2020",
+        *ITRF_FRAMES,
         "ECLIPJ2000",
         "ICRF3",
     }

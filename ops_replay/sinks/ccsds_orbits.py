@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 
 from ..ccsds.common import ccsds_error
-from ..ccsds.odm import Oem, OemCovariance, OemSegment, Opm, format_oem, format_opm
+from ..ccsds.odm import ITRF_FRAMES, Oem, OemCovariance, OemSegment, Opm, format_oem, format_opm
 from ..core import frames, interpolation, timescales
 from ..core.constants import WGS84
 from ..core.kepler import elements_from_state
@@ -70,16 +70,7 @@ EME2000_FRAMES = frozenset({"EME2000", "J2000", "GCRF", "ICRF", "ICRF3"})
 at 7,000 km and ≤ 3.4 m at 30,000 km, is neglected)."""
 ECEF_FRAMES = frozenset(
     {
-        "ITRF",
-        "ITRF-93",
-        "ITRF-97",
-        "ITRF1993",
-        "ITRF1997",
-        "ITRF2000",
-        "ITRF2005",
-        "ITRF2008",
-        "ITRF2014",
-        "ITRF2020",
+        *ITRF_FRAMES,
         "GTOD",
         "TDR",
         "GRC",
