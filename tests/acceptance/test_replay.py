@@ -123,7 +123,9 @@ def test_capture_without_truth(outputs, tmp_path):
     from ops_replay.sinks.rerun.read import blueprint_views
 
     origins = {v["origin"] for v in blueprint_views(rrd)}
-    assert "/tracking/SHIP_FIJI/ekf/residual" in origins
+    # One view per innovation component (range m, azimuth and elevation mrad), each on its scale.
+    for leaf in ("range_m", "az_mrad", "el_mrad"):
+        assert f"/tracking/SHIP_FIJI/ekf/residual/{leaf}" in origins, leaf
     assert not any(o.startswith("/tracking/SHIP_FIJI/ekf/error") for o in origins)
 
 
