@@ -49,9 +49,17 @@ def itrf_from_eme2000(
 ) -> np.ndarray:
     """The 3×3 rotation r_ITRF = M r_EME2000 at a UTC instant. ``pn``: the precession-nutation
     matrix (P N) if the caller holds it (it changes by < 1e-9 rad in an hour)."""
+    w, a = itrf_from_eme2000_parts(utc_ns, ut1_minus_utc_s, xp_rad, yp_rad, pn)
+    return w @ a
+
+
+def itrf_from_eme2000_parts(
+    utc_ns: int, ut1_minus_utc_s: float, xp_rad: float, yp_rad: float, pn=None
+) -> tuple[np.ndarray, np.ndarray]:
+    """(W, A) with M = W A of :func:`itrf_from_eme2000`: W the polar motion, A = R3(GAST)(P N)ᵀ
+    (the Earth's rotation at later instants: W R3(ω Δt) A)."""
     if pn is None:
         pn = gcrs_from_tod_matrix(tt_centuries(utc_ns))
     ut1_ns = int(utc_ns) + round(ut1_minus_utc_s * NS_PER_S)
     theta = gast_rad(ut1_ns)
-    w = rot1(-yp_rad) @ rot2(-xp_rad)
-    return w @ rot3(theta) @ pn.T
+    return rot1(-yp_rad) @ rot2(-xp_rad), rot3(theta) @ pn.T

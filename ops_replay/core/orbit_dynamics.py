@@ -6,20 +6,26 @@ along X, Y, Z (``PolynomialAccelerationModel`` of degree 1 in inertial direction
 input file states). With ``empirical_degree = 0`` the drift is held at zero (a constant
 empirical acceleration).
 
-    r̈ = −μ r/r³ + a_J2 + a_⊙ + a_☾ + a_e,     ȧ_e = j_e,     j̇_e = 0
+    r̈ = −μ r/r³ + a_J2 + a_field + a_⊙ + a_☾ + a_e,     ȧ_e = j_e,     j̇_e = 0
 
 - two-body: Vallado 4th ed. Eq. 1-14;
 - J2 about the celestial intermediate pole p (the z axis of the true equator of date, P N e_z
   at mid-arc, :mod:`.precession`) — not about EME2000's z, which precession has moved by
   ≈ 2.6e-3 rad by 2010 (3.7e-5 m/s² at a 210 km perigee): with s = p·r,
   a_J2 = −(3/2) J2 μ R²/r⁵ [(1 − 5 s²/r²) r + 2 s p] (Vallado Eq. 8-30 in vector form);
+- the rest of the gravity field, EGM96 to degree and order ``field.degree`` (≤ 12) without
+  its C20 (:mod:`.geopotential`, Cunningham's recursions, M&G §3.2.4–3.2.5), evaluated in the
+  Earth-fixed frame: r_ITRF = W R3(θ₀ + ω t) (P N)ᵀ r (:class:`EarthRotation`) — the GAST at
+  the forces' epoch advanced at the Earth's sidereal rate (its rate changes by < 1e-12 rad/s over a
+  day), precession–nutation and polar motion held at mid-arc (they move < 1e-9 rad in a day);
 - Sun and Moon point masses, a = GM_b [(s_b − r)/|s_b − r|³ − s_b/|s_b|³] (Montenbruck &
   Gill Eq. 3.37, the indirect term included), s_b from :mod:`.ephemeris` (M&G §3.3.2)
   tabulated every 600 s over the arc and interpolated linearly (the Moon's position then errs
   by < 130 m, its acceleration on the satellite by < 1e-11 m/s²);
 - the variational equations Φ̇ = A Φ, A = [[0, I, 0, 0], [G, 0, I, 0], [0, 0, 0, I], 0],
   G = ∂a/∂r of the two-body and J2 terms (analytic). The third-body gradients (≤ 2 GM/d³ ≈
-  2e-13 s⁻², against μ/r³ ≥ 5e-9 s⁻² on this orbit) are left out of Φ only.
+  2e-13 s⁻², against μ/r³ ≥ 5e-9 s⁻² on this orbit) and the field's beyond J2 (≤ 4e-3 of
+  J2's: |C̄nm| ≤ 2.4e-6 against C̄20's 4.8e-4, times (n + 1)(n + 2)/6) are left out of Φ only.
 
 Integrated with scipy's DOP853 (Hairer's 8th-order Dormand–Prince), rtol 1e-11 on the state
 and 1e-8 on Φ (which only maps the covariance and the corrections).
@@ -34,10 +40,12 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .ephemeris import GM_MOON_M3_S2, GM_SUN_M3_S2, moon_eme2000_m, sun_eme2000_m
+from .geopotential import Field, acceleration_itrf
 
 __all__ = [
     "N_ORBIT",
     "BodyTable",
+    "EarthRotation",
     "OrbitForces",
     "PropagationError",
     "acceleration",
@@ -86,6 +94,21 @@ def body_table(tt0_centuries: float, t_from_s: float, t_to_s: float) -> BodyTabl
 
 
 @dataclass(frozen=True)
+class EarthRotation:
+    """r_ITRF = W · R3(ω t) · A · r_EME2000 with A = R3(θ₀) (P N)ᵀ: θ₀ the GAST at the forces'
+    epoch (t = 0), ω its rate (rad/s), W the polar motion, P N at mid-arc."""
+
+    a: np.ndarray = field(repr=False, compare=False)
+    w: np.ndarray = field(repr=False, compare=False)
+    omega_rad_s: float = 7.292115855e-5
+
+    def itrf_from_eme(self, t_s: float) -> np.ndarray:
+        c, s = math.cos(self.omega_rad_s * t_s), math.sin(self.omega_rad_s * t_s)
+        r3 = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+        return self.w @ r3 @ self.a
+
+
+@dataclass(frozen=True)
 class OrbitForces:
     """What acts on the satellite, and what is switched off (the per-term table)."""
 
@@ -98,6 +121,8 @@ class OrbitForces:
     use_sun: bool = True
     use_moon: bool = True
     use_empirical: bool = True
+    field: Field | None = None  # beyond J2 (its C20 left out); None: J2 only
+    rotation: EarthRotation | None = None  # needed with ``field``
 
 
 def acceleration(t_s: float, r: np.ndarray, f: OrbitForces, gradient: bool = True):
@@ -130,6 +155,12 @@ def acceleration(t_s: float, r: np.ndarray, f: OrbitForces, gradient: bool = Tru
             dvec = c * np.eye(3) + np.outer(rv, -10.0 * s * p / r2 + 10.0 * s * s * rv / (r2 * r2))
             dvec += 2.0 * np.outer(p, p)
             grad = grad + k * (dvec / r5 - 5.0 * np.outer(vec, rv) / (r5 * r2))
+    if f.field is not None:
+        m = f.rotation.itrf_from_eme(t_s)
+        deg = f.field.degree_at(rn)
+        ax, ay, az = np.array([ax, ay, az]) + m.T @ acceleration_itrf(
+            m @ np.asarray(r), f.field, degree=deg
+        )
     if f.use_sun or f.use_moon:
         sun, moon = f.bodies.at(t_s)
         for on, sb, gm in ((f.use_sun, sun, GM_SUN_M3_S2), (f.use_moon, moon, GM_MOON_M3_S2)):

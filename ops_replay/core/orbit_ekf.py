@@ -23,7 +23,8 @@ Gauss–Markov process; Tapley, Schutz & Born §4.9). σ_u² is the sum of the s
 
 - the gravity field beyond J2 up to ``kaula_degree`` (Orekit: 20), Kaula's rule
   (Kaula 1966, *Theory of Satellite Geodesy*, Eq. 5.12; normalised coefficients ≈ 1e-5/n²):
-  a_n ≈ (n + 1) (μ/r²) (R/r)ⁿ √(2n+1) · 1e-5/n², summed in quadrature over n = 3…N;
+  a_n ≈ (n + 1) (μ/r²) (R/r)ⁿ √(2n+1) · 1e-5/n², summed in quadrature over the degrees
+  the dynamics do not carry: n = 3…N without the EGM96 field, n = d + 1…N with it to degree d;
 - solar radiation pressure, P_⊙ C_R A/m with P_⊙ = 4.56e-6 N/m² (M&G Eq. 3.75);
 - drag, ½ ρ(h) v² C_D A/m with ρ of :mod:`.atmosphere` (Vallado Table 8-4);
 
@@ -131,7 +132,8 @@ def process_noise_psd(r: np.ndarray, v: np.ndarray, s: FilterSetup) -> float:
     vn = float(np.linalg.norm(v))
     g = f.mu_m3_s2 / rn**2
     var = 0.0
-    for n in range(3, s.kaula_degree + 1):
+    first = 3 if f.field is None else f.field.degree + 1
+    for n in range(first, s.kaula_degree + 1):
         var += ((n + 1) * g * (f.re_m / rn) ** n * math.sqrt(2 * n + 1) * 1e-5 / n**2) ** 2
     var += (P_SUN_N_M2 * s.cr * s.area_m2 / s.mass_kg) ** 2
     h = rn - WGS84.a_m

@@ -21,10 +21,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..core.earth_orientation import eop_at, tt_centuries
+from ..core.earth_orientation import eop_at, itrf_from_eme2000_parts, tt_centuries
 from ..core.frames import enu_from_ecef_matrix, geodetic_to_ecef
+from ..core.geopotential import egm96
 from ..core.kalman import chi2_bounds
-from ..core.orbit_dynamics import N_ORBIT, OrbitForces, body_table, propagate
+from ..core.orbit_dynamics import N_ORBIT, EarthRotation, OrbitForces, body_table, propagate
 from ..core.orbit_ekf import (
     AZEL,
     RANGE,
@@ -58,7 +59,7 @@ __all__ = ["TERMS", "build_products", "execute_tdm_replay", "n_progress_steps", 
 
 DEG = 180.0 / math.pi
 ARCSEC = math.pi / (180.0 * 3600.0)
-TERMS = ("j2", "sun_moon", "empirical", "light_time", "refraction", "troposphere")
+TERMS = ("j2", "field", "sun_moon", "empirical", "light_time", "refraction", "troposphere")
 
 
 def _iso(t_ns: int) -> str:
@@ -161,6 +162,7 @@ def setup(sc, obs: Observations, off: str | None = None) -> FilterSetup:
         [r.yp_arcsec * ARCSEC for r in sc.eop],
     )
     t_last = (int(obs.t_ns[-1]) - ini.epoch_ns) / NS_PER_S
+    w, a = itrf_from_eme2000_parts(ini.epoch_ns, ut1, xp, yp, pn)
     forces = OrbitForces(
         sc.earth.mu_m3_s2,
         sc.earth.re_m,
@@ -171,6 +173,8 @@ def setup(sc, obs: Observations, off: str | None = None) -> FilterSetup:
         use_sun=terms_on["sun_moon"],
         use_moon=terms_on["sun_moon"],
         use_empirical=terms_on["empirical"],
+        field=egm96(sc.model.field_degree) if terms_on["field"] else None,
+        rotation=EarthRotation(a, w),
     )
     stations = []
     x0, p0 = [*ini.r, *ini.v], []

@@ -164,6 +164,9 @@ class ModelTerms(ScenarioTable):
     """Switch model terms off (the per-term table does it in turn)."""
 
     j2: Flag = True
+    # the gravity field beyond J2: EGM96 to degree and order field_degree (2–12)
+    field: Flag = True
+    field_degree: Annotated[Integer, Field(ge=2, le=12)] = 12
     sun_moon: Flag = True
     empirical: Flag = True
     light_time: Flag = True

@@ -1,0 +1,96 @@
+"""EGM96 to degree 12 (ops_replay.core.geopotential) against two independent methods:
+
+- the potential summed directly from scipy's associated Legendre functions (``lpmv``, with its
+  Condon–Shortley phase removed), differentiated numerically: the recursions' acceleration must
+  be its gradient;
+- the C20 term alone against the closed-form J2 acceleration (Vallado 4th ed. Eq. 8-30).
+"""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.special import lpmv
+
+from ops_replay.core.geopotential import EGM96_R_M, acceleration_itrf, egm96, normalisation
+
+
+def _potential(r: np.ndarray, f, with_c20: bool) -> float:
+    """U − GM/r from the spherical-harmonic series, Legendre functions from scipy."""
+    x, y, z = r
+    rn = math.sqrt(x * x + y * y + z * z)
+    sphi = z / rn
+    lam = math.atan2(y, x)
+    u = 0.0
+    for n, m, c, s in f.terms(with_c20):
+        p = (-1) ** m * lpmv(m, n, sphi)
+        u += (f.r_m / rn) ** n * p * (c * math.cos(m * lam) + s * math.sin(m * lam))
+    return f.gm_m3_s2 / rn * u
+
+
+@pytest.mark.parametrize(
+    "r",
+    [
+        (EGM96_R_M + 210e3, 0.0, 0.0),  # W3B's perigee height, on the equator
+        (3.1e6, -4.2e6, 3.9e6),  # mid-latitudes, 300 km up
+        (1.0e6, 2.0e6, 6.5e6),  # high latitude
+        (-2.0e7, 1.5e7, 4.0e6),  # near GTO apogee
+    ],
+)
+def test_the_recursions_are_the_gradient_of_the_legendre_series(r):
+    f = egm96(12)
+    r = np.array(r, float)
+    a = acceleration_itrf(r, f, with_c20=True)
+    h = 1.0  # m: central differences, truncation ~ h² U''' ≪ 1e-12 m/s²
+    grad = np.array(
+        [
+            (_potential(r + h * e, f, True) - _potential(r - h * e, f, True)) / (2 * h)
+            for e in np.eye(3)
+        ]
+    )
+    # Rounding of the differenced potential (|U| ≈ 6e4 m²/s² here, 1e-16 relative, over 2 m)
+    # bounds the comparison at ~1e-11 m/s²; the terms summed are up to 3e-2 m/s².
+    np.testing.assert_allclose(a, grad, rtol=0, atol=5e-10)
+    assert np.linalg.norm(a) > 1e5 * 5e-10  # not vacuous: the field is far above the tolerance
+
+
+def test_c20_alone_is_the_closed_form_j2():
+    f = egm96(2)
+    j2 = -f.c[2, 0]  # un-normalised: J2 = −C20
+    assert j2 == pytest.approx(0.484165371736e-3 * math.sqrt(5), rel=1e-15)  # −C̄20 √5
+    assert j2 == pytest.approx(1.0826267e-3, abs=1e-10)  # EGM96's J2
+    r = np.array([3.1e6, -4.2e6, 3.9e6])
+    x, y, z = r
+    rn = np.linalg.norm(r)
+    k = -1.5 * j2 * f.gm_m3_s2 * f.r_m**2 / rn**5
+    q = 5 * z * z / rn**2
+    expected = k * np.array([x * (1 - q), y * (1 - q), z * (3 - q)])
+    only_c20 = acceleration_itrf(r, f, with_c20=True) - acceleration_itrf(r, f, with_c20=False)
+    np.testing.assert_allclose(only_c20, expected, rtol=1e-12, atol=0)
+    # degree 2 without C20: only C21, S21 (≈ 1e-9) and C22, S22 (≈ 1.6e-6 against J2's 1.1e-3)
+    assert np.linalg.norm(acceleration_itrf(r, f)) < 1e-2 * np.linalg.norm(expected)
+
+
+def test_normalisation_and_the_published_sectoral():
+    # N_22 = √(2·5·0!/4!) = √(10/24); EGM96's C̄22 = 2.43914352398e-6 → C22 = 1.5745e-6
+    assert normalisation(2, 2) == pytest.approx(math.sqrt(10 / 24), rel=1e-15)
+    assert egm96(12).c[2, 2] == pytest.approx(2.43914352398e-6 * math.sqrt(10 / 24), rel=1e-12)
+    assert egm96(12).c.shape == (13, 13)
+    with pytest.raises(ValueError, match="degree"):
+        egm96(13)
+
+
+@pytest.mark.parametrize("r_m", [7.0e6, 1.5e7, 2.5e7, 4.2e7, 1.0e8])
+def test_the_truncation_by_radius_leaves_out_only_negligible_degrees(r_m):
+    """What :meth:`Field.degree_at` leaves out at r is below a few times NEGLIGIBLE_M_S2."""
+    from ops_replay.core.geopotential import NEGLIGIBLE_M_S2
+
+    f = egm96(12)
+    worst = 0.0
+    for u in np.random.default_rng(7).normal(size=(20, 3)):
+        r = r_m * u / np.linalg.norm(u)
+        d = f.degree_at(r_m)
+        omitted = acceleration_itrf(r, f) - acceleration_itrf(r, f, degree=d)
+        worst = max(worst, float(np.linalg.norm(omitted)))
+    assert worst <= 10 * NEGLIGIBLE_M_S2
+    assert f.degree_at(7.0e6) == 12 and f.degree_at(1.0e8) < 5
