@@ -161,6 +161,7 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="check the scenario's [expect] bounds; exit 1 naming each one violated",
     )
+    _engine_args(run)  # a study over many days (pslv_window): where its per-day work runs
     run.set_defaults(handler=_cmd_run)
 
     mc = commands.add_parser(
@@ -384,6 +385,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         port=args.port,
         quiet=args.quiet,
         check=args.check,
+        workers=args.workers,
+        scheduler=args.scheduler,
     )
 
 

@@ -17,7 +17,7 @@ import importlib
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ["DEFAULT_STUDY", "STUDIES", "Study", "accepting", "get", "names"]
+__all__ = ["DEFAULT_STUDY", "STUDIES", "Study", "accepting", "get", "names", "with_engine"]
 
 
 @dataclass(frozen=True)
@@ -38,6 +38,8 @@ class Study:
     # tracking and telemetry of a flight)
     sweep_figures: tuple[str, ...] | None = None  # ``sweep``'s key figures of a run: glob
     # patterns on the dotted keys of summary.json's numbers (None: every number)
+    engine: bool = False  # its ``build`` takes ``engine=``: work over many days on the
+    # campaign engine (issue #15); ``run`` then takes --workers / --scheduler
     tdm_replay: str | None = None  # ``replay FILE.tdm --scenario S`` of this study runs this
     # ``execute_tdm_replay(tdm, scenario, out, *, quiet, check) -> exit code`` instead
 
@@ -106,6 +108,7 @@ _REGISTRY: tuple[Study, ...] = (
         "the ship terminals' placement",
         scenario="ops_replay.scenario.pslv_window:PslvWindowScenario",
         build="ops_replay.pipeline.pslv_window:build_products",
+        engine=True,
         n_steps="ops_replay.pipeline.pslv_window:n_progress_steps",
         tables="ops_replay.sinks.tables_pslv_window:write_tables",
         recording="ops_replay.sinks.rerun.pslv_window:write_recording",
@@ -139,6 +142,11 @@ def get(name: str) -> Study | None:
 def names() -> list[str]:
     """Every study's name, in registry order."""
     return list(STUDIES)
+
+
+def with_engine() -> list[str]:
+    """The studies whose ``run`` puts its per-day work on the campaign engine."""
+    return [s.name for s in STUDIES.values() if s.engine]
 
 
 def accepting(command: str) -> list[str]:

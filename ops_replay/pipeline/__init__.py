@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import studies
-from ..errors import OutputError, ScenarioError
+from ..errors import OutputError, ScenarioError, UserError
 from ..products import RunInfo
 from ..products.summary import RunOutputs, non_finite_keys
 
@@ -57,10 +57,32 @@ def execute(
     port: int = DEFAULT_PORT,
     quiet: bool = False,
     check: bool = False,
+    workers: int | None = None,
+    scheduler: str | None = None,
 ) -> int:
     """Run ``sc``'s study; returns the process exit code (0, or 1 when ``check`` finds a
-    violated ``[expect]`` bound)."""
-    products = run_study(sc, out_dir, viewer=viewer, port=port, quiet=quiet)
+    violated ``[expect]`` bound). A study over many days (``Study.engine``) runs its per-day
+    work on the campaign engine (``workers`` / ``scheduler``, issue #15); the others run here
+    (with their own fork pool) and refuse those options."""
+    study = study_of(sc)
+    if not study.engine:
+        if workers is not None or scheduler is not None:
+            flag = "--workers" if workers is not None else "--scheduler"
+            raise UserError(
+                f"{flag}: a {study.name} run has no campaign work to distribute (it uses this "
+                "machine's cores by itself); expected it only with montecarlo, sweep or a "
+                f"study over many days ({', '.join(studies.with_engine())})"
+            )
+        products = run_study(sc, out_dir, viewer=viewer, port=port, quiet=quiet)
+    else:
+        from functools import partial
+
+        from ..report.progress import say
+        from .engine import open_engine
+
+        with open_engine(workers, scheduler, say=None if quiet else say) as engine:
+            build = partial(study.load("build"), engine=engine)
+            products = run_study(sc, out_dir, build=build, viewer=viewer, port=port, quiet=quiet)
     return check_expectations(sc, products.summary.model_dump(), quiet) if check else 0
 
 

@@ -265,12 +265,14 @@ def fly_day(
     return day_flight, dense_ecef
 
 
-def solve_days(sc: PslvWindowScenario, tick: Callable[[str], None] | None = None):
+def solve_days(sc: PslvWindowScenario, tick: Callable[[str], None] | None = None, engine=None):
     """Every launch day solved and flown: (days, dense ECEF functions, reference index). A
     burn that cannot be flown as stated (:class:`~ops_replay.core.powered.BurnError`) is one
-    line naming the [burn] table and the day."""
+    line naming the [burn] table and the day. The per-day ignition solves are independent:
+    they run on ``engine`` (the campaign engine, issue #15; default serial, here) and are
+    taken back in day order, so the numbers do not depend on where they ran."""
     try:
-        return _solve_days(sc, tick)
+        return _solve_days(sc, tick, engine)
     except BurnError as err:
         raise UserError(
             f"{sc.path}: burn: {err.args[0]}; expected a burn (thrust_n, isp_s, mass_kg, "
@@ -279,20 +281,36 @@ def solve_days(sc: PslvWindowScenario, tick: Callable[[str], None] | None = None
         ) from None
 
 
-def _solve_days(sc: PslvWindowScenario, tick: Callable[[str], None] | None = None):
+def solve_day(sc: PslvWindowScenario, date_iso: str, aop_deg: float, utc_ns: int):
+    """One launch day's ignition time and the number of burns flown to find it (a task of the
+    campaign engine: everything it needs is in its arguments)."""
+    earth = earth_model(sc.constants)
+    fm = force_model(earth, sc.dynamics)
+    day = _Day(sc, earth, fm, utc_ns)
+    try:
+        return solve_ignition(sc, earth, fm, day, math.radians(aop_deg))
+    except BurnError as err:
+        raise BurnError(f"{date_iso}: {err}") from None
+
+
+def _solve_days(sc: PslvWindowScenario, tick: Callable[[str], None] | None = None, engine=None):
+    from .engine import SerialEngine
+
     tick = tick or (lambda _label: None)
+    engine = engine or SerialEngine()
     earth = earth_model(sc.constants)
     fm = force_model(earth, sc.dynamics)
     ref_date = sc.epoch.liftoff_utc.date()
     launch = sc.launch_days()
+    shared = engine.share(sc)
+    handles = [
+        engine.submit(solve_day, shared, d.isoformat(), aop_deg, utc_ns, label="day")
+        for d, aop_deg, utc_ns in launch
+    ]
     solved = []
-    for d, aop_deg, utc_ns in launch:
-        day = _Day(sc, earth, fm, utc_ns)
-        try:
-            t_ign, n_eval = solve_ignition(sc, earth, fm, day, math.radians(aop_deg))
-        except BurnError as err:
-            raise BurnError(f"{d.isoformat()}: {err}") from None
-        solved.append((d, aop_deg, day, t_ign, n_eval))
+    for (d, aop_deg, utc_ns), h in zip(launch, handles, strict=True):
+        t_ign, n_eval = engine.result(h, f"launch day {d.isoformat()}")
+        solved.append((d, aop_deg, _Day(sc, earth, fm, utc_ns), t_ign, n_eval))
         tick("solve days")
     ref = next((k for k, (d, *_rest) in enumerate(solved) if d == ref_date), -1)
     b = sc.burn
@@ -761,9 +779,9 @@ def summarise(
     }
 
 
-def build_products(sc: PslvWindowScenario, progress=None) -> WindowProducts:
+def build_products(sc: PslvWindowScenario, progress=None, engine=None) -> WindowProducts:
     tick = progress or (lambda _label: None)
-    days, dense, ref, earth = solve_days(sc, tick)
+    days, dense, ref, earth = solve_days(sc, tick, engine)
     ships = place_ships(sc, days, dense, earth, tick, ref=max(ref, 0))
     cov = coverage(sc, days, dense, ships, earth)
     tick("coverage")
