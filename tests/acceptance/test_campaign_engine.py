@@ -160,3 +160,29 @@ def test_a_sweep_on_the_local_cluster_writes_its_table_and_recording(tmp_path):
     assert rms[1] > rms[0]  # 4× the angle noise: a worse cross-range fix
     assert df["mc.filters.SHIP_FIJI.ekf.nis_mean"].null_count() == 0
     assert (tmp_path / "campaign_short_pass_sweep.rrd").stat().st_size > 0
+
+
+def test_a_task_that_kills_every_worker_it_runs_on_is_lost_in_one_line():
+    """The scheduler gives a task that takes its worker down with it ``allowed-failures`` more
+    tries (here 1, so that the test takes seconds), then the engine names what is lost — the
+    campaign does not wait for ever, nor come back smaller."""
+    import os
+
+    import dask.config
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}):
+        engine = engine_mod.DaskEngine(workers=2)
+        try:
+            h = engine.submit(os._exit, 1, label="batch")
+            t0 = time.perf_counter()
+            done = engine.wait_any([h], lambda _h: "batch 1")
+            assert done == [h]
+            with pytest.raises(engine_mod.CampaignError) as lost:
+                engine.result(h, "batch 1 of 1 (runs 0-49)")
+            assert time.perf_counter() - t0 < 60
+        finally:
+            engine.close()
+    msg = str(lost.value)
+    # allowed-failures 1: the first death and one retry
+    assert msg.startswith("batch 1 of 1 (runs 0-49): lost — the workers running it died 2 times")
+    assert "nothing was written" in msg and "\n" not in msg
