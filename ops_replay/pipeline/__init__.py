@@ -62,10 +62,14 @@ def execute(
 ) -> int:
     """Run ``sc``'s study; returns the process exit code (0, or 1 when ``check`` finds a
     violated ``[expect]`` bound). A study over many days (``Study.engine``) runs its per-day
-    work on the campaign engine (``workers`` / ``scheduler``, issue #15); the others run here
-    (with their own fork pool) and refuse those options."""
+    work on the campaign engine when ``workers`` (≥ 2) or ``scheduler`` asks for it (issue
+    #15), else in this process: its at most 30 days (≈ 0.15 s each) never repay a local
+    cluster's start-up (≈ 2 s) on a small machine. The other studies run here (with their own
+    fork pool) and refuse those options."""
     study = study_of(sc)
-    if not study.engine:
+    if study.engine and workers in (None, 1) and scheduler is None:
+        products = run_study(sc, out_dir, viewer=viewer, port=port, quiet=quiet)
+    elif not study.engine:
         if workers is not None or scheduler is not None:
             flag = "--workers" if workers is not None else "--scheduler"
             raise UserError(
