@@ -10,6 +10,8 @@ import pytest
 
 from tests.fuzz.bound_cases import check_run, derived_cases, run_bound_cases
 
+pytestmark = pytest.mark.alone  # wall-time bounds: .ci/run runs it by itself
+
 HEAVY = [c for c in derived_cases() if c.heavy]
 
 

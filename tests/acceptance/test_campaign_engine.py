@@ -21,6 +21,8 @@ import pytest
 from ops_replay.cli import main
 from ops_replay.pipeline import engine as engine_mod
 
+pytestmark = pytest.mark.alone  # wall-time bounds: .ci/run runs it by itself
+
 SHORT = Path(__file__).resolve().parents[1] / "campaign" / "short_pass.toml"
 MC_JSON = "campaign_short_pass/montecarlo.json"
 
