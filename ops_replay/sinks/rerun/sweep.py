@@ -2,7 +2,10 @@
 swept values, ``<out>/<scenario>_sweep.rrd``, with its default blueprint.
 
 Timeline ``combination`` (a sequence: the table's ``combination``, product order, the last key
-fastest). Entities:
+fastest). A sweep over one numeric key has a second sequence timeline, the swept value itself
+(scaled by the power of ten that makes every value an integer, named so: ``KEY × 10`` for
+0.5, 1, 2), on which the recording opens — the figures then plot against the swept value, not
+against its index. Entities:
 
 - ``/sweep/over/<KEY>``: each numeric swept key's value per combination (what the x axis
   stands for; a text key is in the table view only);
@@ -27,7 +30,7 @@ from ...products.sweep import SweepProducts, figure_group
 from . import paths, review, style
 from .stream import new_stream, recording_writer
 
-__all__ = ["COMBINATION", "blueprint", "send_all", "write_recording"]
+__all__ = ["COMBINATION", "blueprint", "send_all", "value_timeline", "write_recording"]
 
 COMBINATION = "combination"
 MAX_TABLE_ROWS = 200
@@ -45,6 +48,22 @@ def _numeric_keys(p: SweepProducts) -> list[int]:
     ]
 
 
+def value_timeline(p: SweepProducts) -> tuple[str, np.ndarray] | None:
+    """(name, int64 values) of the swept-value timeline of a one-key numeric sweep, else None
+    (several keys, a text key, or values no power of ten up to 10⁹ makes integers)."""
+    if len(p.keys) != 1 or _numeric_keys(p) != [0]:
+        return None
+    vals = np.array([float(r[0]) for r in p.values])
+    for k in range(10):
+        scaled = vals * 10.0**k
+        ints = np.round(scaled)
+        exact = np.abs(scaled - ints) <= 1e-9 * np.abs(scaled)  # relative: 1e-12 is not 0
+        if np.all(np.abs(ints) < 2.0**53) and exact.all():
+            name = p.keys[0] if k == 0 else f"{p.keys[0]} × {10**k:,}"
+            return name, ints.astype(np.int64)
+    return None
+
+
 def _groups(p: SweepProducts) -> dict[str, list[tuple[str, np.ndarray]]]:
     out: dict[str, list[tuple[str, np.ndarray]]] = {}
     for name, arr in p.figures.items():
@@ -58,6 +77,8 @@ def _groups(p: SweepProducts) -> dict[str, list[tuple[str, np.ndarray]]]:
 def send_all(rec: rr.RecordingStream, p: SweepProducts) -> None:
     seq = np.arange(p.combinations)
     index = [rr.TimeColumn(COMBINATION, sequence=seq)]
+    if (vt := value_timeline(p)) is not None:
+        index.append(rr.TimeColumn(vt[0], sequence=vt[1]))
     for i in _numeric_keys(p):
         entity = paths.sweep_over(_slug(p.keys[i]))
         rec.log(
@@ -99,16 +120,21 @@ def _markdown(p: SweepProducts) -> str:
 
 
 def _axis(p: SweepProducts) -> rrb.TimeAxis:
+    if (vt := value_timeline(p)) is not None:
+        lo, hi = int(vt[1].min()), int(vt[1].max())
+        return review.sequence_axis(lo, max(hi, lo + 1))
     return review.sequence_axis(0, max(p.combinations - 1, 1))
 
 
 def blueprint(p: SweepProducts) -> rrb.Blueprint:
     what = ", ".join(p.keys)
     runs = f", Monte Carlo of {p.runs} runs each" if p.runs else ""
+    vt = value_timeline(p)
+    against = vt[0] if vt is not None else f"combination of {what}"
     figures = [
         rrb.TimeSeriesView(
             origin=paths.sweep_figures(_slug(group)),
-            name=f"{group} against combination of {what}",
+            name=group,
             axis_x=_axis(p),
             plot_legend=rrb.PlotLegend(visible=len(series) > 1),
         )
@@ -123,13 +149,19 @@ def blueprint(p: SweepProducts) -> rrb.Blueprint:
         )
         for i in _numeric_keys(p)
     ]
-    tabs = [rrb.Grid(*figures, name=f"figures ({p.combinations} combinations{runs})")]
-    if values:
+    tabs = [
+        rrb.Grid(*figures, name=f"figures against {against} ({p.combinations} combinations{runs})")
+    ]
+    if values and vt is None:  # one numeric key: the x axis is its value already
         tabs.append(rrb.Vertical(*values, name="swept values"))
     tabs.append(rrb.TextDocumentView(origin=paths.SWEEP_TABLE, name="table"))
     return rrb.Blueprint(
         rrb.Tabs(*tabs, active_tab=0),
-        rrb.TimePanel(timeline=COMBINATION, state="collapsed", play_state="paused"),
+        rrb.TimePanel(
+            timeline=vt[0] if vt is not None else COMBINATION,
+            state="collapsed",
+            play_state="paused",
+        ),
         rrb.SelectionPanel(state="collapsed"),
         rrb.BlueprintPanel(state="collapsed"),
     )
