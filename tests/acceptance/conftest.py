@@ -102,6 +102,13 @@ BUNDLED: dict[str, Command] = {
         "pslv_c25_coast/montecarlo.json",
         COAST,
     ),
+    # a one-key sweep of the radar's angle noise (issue #15 §3), serial: its recording is one
+    # the viewer check opens
+    "sweep": Command(
+        f"sweep {COAST} --over tracking.sigma_az_mrad=0.5,1,2 --workers 1 --out {{out}}",
+        "pslv_c25_coast/sweep.parquet",
+        COAST,
+    ),
 }
 
 

@@ -25,6 +25,7 @@ RECORDINGS = [
     ("montecarlo", "pslv_c25_coast_montecarlo.rrd"),
     ("live_replay", "live/pslv_c25_coast_live.rrd"),
     ("tdm_replay_bare", "tdm_bare/pslv_c25_coast.rrd"),
+    ("sweep", "pslv_c25_coast_sweep.rrd"),
 ]
 W3B = "w3b/w3b.rrd"
 """The W3B orbit-tracking recording: made by .ci/run's W3B stage (a tool, then a replay), not a
