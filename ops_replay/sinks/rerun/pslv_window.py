@@ -53,9 +53,14 @@ from .stream import (
 )
 from .style import Rgb
 
-__all__ = ["LAUNCH_DAY", "blueprint", "heatmap_rgb", "write_recording"]
+__all__ = ["LAUNCH_DAY", "LAUNCH_UTC", "blueprint", "heatmap_rgb", "write_recording"]
 
 LAUNCH_DAY = "launch_day"
+"""A sequence: the launch day's number in the window, 1…N."""
+LAUNCH_UTC = "launch_utc"
+"""A timestamp: the launch day's lift-off (UTC); the per-day plots read in dates on it, and the
+recording opens on it."""
+_DAY_PAD_S = 43200.0  # half a day either side of the first and last lift-off
 _DEG = math.degrees(1.0)
 _KM = 1e-3
 _THRUST_ARROW_KM = 800.0
@@ -97,12 +102,22 @@ def _days_index(n: int) -> np.ndarray:
     return np.arange(1, n + 1)
 
 
-def _series(rec, entity: str, values, name: str, color: Rgb) -> None:
-    """Scalars on launch_day, one per day; NaN days are not logged."""
+def _day_columns(p: WindowProducts, ok: np.ndarray | None = None) -> list[rr.TimeColumn]:
+    """``launch_day`` and ``launch_utc`` of every day (or of the days ``ok``)."""
+    n = len(p.days)
+    ok = np.ones(n, bool) if ok is None else ok
+    utc = np.array([d.liftoff_utc_ns for d in p.days], dtype=np.int64)[ok]
+    return [
+        sequence_column(LAUNCH_DAY, _days_index(n)[ok]),
+        rr.TimeColumn(LAUNCH_UTC, timestamp=utc.astype("datetime64[ns]")),
+    ]
+
+
+def _series(rec, p: WindowProducts, entity: str, values, name: str, color: Rgb) -> None:
+    """Scalars on launch_day and launch_utc, one per day; NaN days are not logged."""
     v = np.asarray(values, dtype=np.float64)
     ok = np.isfinite(v)
-    index = [sequence_column(LAUNCH_DAY, _days_index(v.size)[ok])]
-    log_series(rec, entity, index, v[ok], name=name, color=color)
+    log_series(rec, entity, _day_columns(p, ok), v[ok], name=name, color=color)
 
 
 def _event_points(p: WindowProducts, ev: str) -> np.ndarray:
@@ -275,15 +290,14 @@ def _ship_rows(p: WindowProducts, s: ShipPlacement, ev: str) -> list[tuple[str, 
 
 
 def _log_days(rec: rr.RecordingStream, p: WindowProducts) -> None:
-    ds = p.days
     rows = _day_rows(p)
     for leaf, values, label, color in rows:
-        _series(rec, paths.day_series(leaf), values, label, color)
+        _series(rec, p, paths.day_series(leaf), values, label, color)
     # Ignition / separation points on the day timeline too (a moving marker on the map).
     for ev in EVENTS:
         rec.send_columns(
             paths.event_point_today(ev),
-            indexes=[sequence_column(LAUNCH_DAY, _days_index(len(ds)))],
+            indexes=_day_columns(p),
             columns=rr.GeoPoints.columns(positions=_event_points(p, ev)),
         )
     for i, s in enumerate(p.ships):
@@ -291,7 +305,9 @@ def _log_days(rec: rr.RecordingStream, p: WindowProducts) -> None:
         for ev in s.events:
             for leaf, values, what in _ship_rows(p, s, ev):
                 c = style.lighter(color) if leaf == paths.MARGIN_AFTER_S else color
-                _series(rec, paths.ship_day(s.ship, ev, leaf), values, f"{s.ship} {ev} {what}", c)
+                _series(
+                    rec, p, paths.ship_day(s.ship, ev, leaf), values, f"{s.ship} {ev} {what}", c
+                )
 
 
 def _log_world(rec: rr.RecordingStream, p: WindowProducts) -> None:
@@ -388,7 +404,12 @@ def _day_view(p: WindowProducts, origin: str, name: str, ys: list, contents=None
     return rrb.TimeSeriesView(
         origin=origin,
         name=name,
-        axis_x=review.sequence_axis(1, n),
+        axis_x=style.time_axis(
+            (
+                p.days[0].liftoff_utc_ns / 1e9 - _DAY_PAD_S,
+                p.days[-1].liftoff_utc_ns / 1e9 + _DAY_PAD_S,
+            )
+        ),
         plot_legend=review.legend(corner),
         **kw,
     )
@@ -466,7 +487,7 @@ def blueprint(p: WindowProducts) -> rrb.Blueprint:
             rrb.TextDocumentView(origin=paths.NOTES, name="Notes"),
             active_tab=0,
         ),
-        rrb.TimePanel(timeline=LAUNCH_DAY, state="collapsed", play_state="paused"),
+        rrb.TimePanel(timeline=LAUNCH_UTC, state="collapsed", play_state="paused"),
         rrb.SelectionPanel(state="collapsed"),
         rrb.BlueprintPanel(state="collapsed"),
     )

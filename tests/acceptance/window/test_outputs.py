@@ -61,6 +61,10 @@ def test_recording_reads_back(run_dir: Path) -> None:
         assert path in paths, path
     ign = read_entity(rrd, "/days/t_ignition_s")
     assert "launch_day" in ign.columns and ign.height == 23
+    # the per-day plots read in dates: each day's lift-off instant on launch_utc
+    inj = pl.read_parquet(run_dir / "pslv_c25_window" / "injection.parquet")
+    utc = ign.sort("launch_day")["launch_utc"].cast(pl.Int64).to_list()
+    assert utc == inj["liftoff_utc"].dt.replace_time_zone(None).cast(pl.Int64).to_list()
     thrust = read_entity(rrd, "/world/thrust")
     assert thrust.height > 400  # one arrow per sample of the reference day's burn and after
 
