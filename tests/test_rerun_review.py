@@ -61,3 +61,25 @@ def test_a_chart_of_one_point_is_centred_and_finite(tmp_path):
     assert points and all(np.isfinite(p).all() for p in points)
     series = np.concatenate([p.reshape(-1, 2) for p in points])
     assert review.PLOT_W / 2 in series[:, 0]  # the point sits in the middle
+
+
+def test_a_line_at_a_round_extreme_is_inside_the_frame(monkeypatch):
+    """ES start at 106 and 140 min (KALPANA's year window): 140 is a round tick, so the chart
+    must reach past it, not end on it (the line would sit on the frame's top edge)."""
+    labels: dict[str, list[str]] = {}
+    monkeypatch.setattr(
+        review, "_log_text", lambda _rec, path, _xy, text: labels.update({path: text})
+    )
+
+    class _Rec:
+        def log(self, *_a, **_k):
+            pass
+
+    x = np.arange(365.0)
+    lines = [
+        review.ChartSeries("open", x, np.full(365, 140.0), (0, 200, 0)),
+        review.ChartSeries("close", x, np.full(365, 106.0), (200, 0, 0)),
+    ]
+    review.log_chart(_Rec(), "/c", lines, x_range=(0.0, 364.0), x_ticks=(np.zeros(0), []),
+                     y_unit="min")  # fmt: skip
+    assert labels["/c/y_ticks"][0] == "100" and labels["/c/y_ticks"][-1] == "150 min"

@@ -235,7 +235,8 @@ def log_chart(
     ys = np.concatenate([np.asarray(s.y, float) for s in series]) if series else np.zeros(0)
     ys = ys[np.isfinite(ys)]
     lo, hi = (float(ys.min()), float(ys.max())) if ys.size else (0.0, 1.0)
-    ticks = nice_ticks(lo, hi)
+    pad = 0.02 * (hi - lo)  # a line at the data's extreme never sits on the frame
+    ticks = nice_ticks(lo - pad, hi + pad)
     lo, hi = float(ticks[0]), float(ticks[-1])
     step = float(ticks[1] - ticks[0]) if ticks.size > 1 else 1.0
 
