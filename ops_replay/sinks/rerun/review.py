@@ -332,10 +332,12 @@ def image_axes(
         ),
         static=True,
     )
-    _log_text(rec, f"{root}/x_ticks", np.column_stack([xt, np.full(len(xt), h + 2.2 * d)]), xl)
-    _log_text(rec, f"{root}/y_ticks", np.column_stack([np.full(len(yt), -3.5 * d), yt]), yl)
+    # label offsets: tick labels clear of the frame and of each other at the corner, the x
+    # title a line below the tick labels (the labels are drawn at a fixed size on screen)
+    _log_text(rec, f"{root}/x_ticks", np.column_stack([xt, np.full(len(xt), h + 2.6 * d)]), xl)
+    _log_text(rec, f"{root}/y_ticks", np.column_stack([np.full(len(yt), -4.5 * d), yt]), yl)
     _log_text(
-        rec, f"{root}/titles", [[w / 2, h + 4.5 * d], [-3.5 * d, -4.0 * d]], [x_title, y_title]
+        rec, f"{root}/titles", [[w / 2, h + 6.5 * d], [-4.5 * d, -4.0 * d]], [x_title, y_title]
     )
 
 
@@ -373,8 +375,12 @@ def colour_bar(
         np.column_stack([np.full(ticks.size, x_px + width * 3.2), y]),
         [_fmt(t, step) for t in ticks],
     )
+    # the notes under the image, below the x axis's title of :func:`image_axes` (at
+    # h + 6.5 d with d = max(w, h)/60; x_px ≈ the image's width w)
+    d = max(x_px, height_px) / 60.0
+    below = max(height_px * 1.45, height_px + 10.0 * d)
     pos = [[x_px + width / 2, -height_px / 7.0]] + [
-        [x_px / 2, height_px * (1.45 + 0.12 * k)] for k in range(len(extra))
+        [x_px / 2, below + k * max(0.12 * height_px, 3.0 * d)] for k in range(len(extra))
     ]
     rec.log(
         f"{root}/key",
