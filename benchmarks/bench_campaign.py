@@ -19,7 +19,10 @@ every worker process (and nanny) of its cluster — sampled every 50 ms with psu
   campaign's runs/s against the runs/s of such loops, one run after another.
 
 On this shared 2-core machine the other engineers' load adds time: ratios measured in the same
-run are what to read, not the seconds alone.
+run are what to read, not the seconds alone. The serial path's batched filters use OpenBLAS,
+which threads over the cores: for the speed-up against one core, run the benchmark with
+``OPENBLAS_NUM_THREADS=1`` (session 6: 1,000 runs serial 157.9 s against 136.5 s threaded;
+2 workers 116.6 s).
 """
 
 from __future__ import annotations
