@@ -38,8 +38,11 @@ def run_dir(bundled):
 
 @pytest.fixture(scope="module")
 def tables(run_dir):
+    """The run's own tables (the folder is shared: CI's sweep writes its sweep.parquet there)."""
+    from ops_replay.sinks.tables_sweep import SWEEP_TABLE
+
     d = run_dir / "pslv_c25_coast"
-    return {p.stem: pl.read_parquet(p) for p in d.glob("*.parquet")}
+    return {p.stem: pl.read_parquet(p) for p in d.glob("*.parquet") if p.name != SWEEP_TABLE}
 
 
 @pytest.fixture(scope="module")
