@@ -40,6 +40,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .ephemeris import GM_MOON_M3_S2, GM_SUN_M3_S2, moon_eme2000_m, sun_eme2000_m
+from .frames import rot3
 from .geopotential import Field, acceleration_itrf
 
 __all__ = [
@@ -103,9 +104,7 @@ class EarthRotation:
     omega_rad_s: float = 7.292115855e-5
 
     def itrf_from_eme(self, t_s: float) -> np.ndarray:
-        c, s = math.cos(self.omega_rad_s * t_s), math.sin(self.omega_rad_s * t_s)
-        r3 = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
-        return self.w @ r3 @ self.a
+        return self.w @ rot3(self.omega_rad_s * t_s) @ self.a
 
 
 @dataclass(frozen=True)

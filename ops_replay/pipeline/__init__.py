@@ -67,16 +67,14 @@ def execute(
     cluster's start-up (≈ 2 s) on a small machine. The other studies run here (with their own
     fork pool) and refuse those options."""
     study = study_of(sc)
-    if study.engine and workers in (None, 1) and scheduler is None:
-        products = run_study(sc, out_dir, viewer=viewer, port=port, quiet=quiet)
-    elif not study.engine:
-        if workers is not None or scheduler is not None:
-            flag = "--workers" if workers is not None else "--scheduler"
-            raise UserError(
-                f"{flag}: a {study.name} run has no campaign work to distribute (it uses this "
-                "machine's cores by itself); expected it only with montecarlo, sweep or a "
-                f"study over many days ({', '.join(studies.with_engine())})"
-            )
+    if not study.engine and (workers is not None or scheduler is not None):
+        flag = "--workers" if workers is not None else "--scheduler"
+        raise UserError(
+            f"{flag}: a {study.name} run has no campaign work to distribute (it uses this "
+            "machine's cores by itself); expected it only with montecarlo, sweep or a "
+            f"study over many days ({', '.join(studies.with_engine())})"
+        )
+    if not study.engine or (scheduler is None and (workers or 1) == 1):
         products = run_study(sc, out_dir, viewer=viewer, port=port, quiet=quiet)
     else:
         from functools import partial
