@@ -63,8 +63,8 @@ def execute(
     """Run ``sc``'s study; returns the process exit code (0, or 1 when ``check`` finds a
     violated ``[expect]`` bound). A study over many days (``Study.engine``) runs its per-day
     work on the campaign engine when ``workers`` (≥ 2) or ``scheduler`` asks for it (issue
-    #15), else in this process: its at most 30 days (≈ 0.15 s each) never repay a local
-    cluster's start-up (≈ 2 s) on a small machine. The other studies run here (with their own
+    #15), else in this process: its at most 30 days (the bundled 23 solve in ≈ 1 s) never
+    repay a local cluster's start-up (≈ 2 s) on a small machine. The other studies run here (with their own
     fork pool) and refuse those options."""
     study = study_of(sc)
     if not study.engine and (workers is not None or scheduler is not None):
