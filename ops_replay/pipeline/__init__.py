@@ -64,8 +64,8 @@ def execute(
     violated ``[expect]`` bound). A study over many days (``Study.engine``) runs its per-day
     work on the campaign engine when ``workers`` (≥ 2) or ``scheduler`` asks for it (issue
     #15), else in this process: its at most 30 days (the bundled 23 solve in ≈ 1 s) never
-    repay a local cluster's start-up (≈ 2 s) on a small machine. The other studies run here (with their own
-    fork pool) and refuse those options."""
+    repay a local cluster's start-up (≈ 2 s) on a small machine. The other studies run here
+    (with their own fork pool) and refuse those options."""
     study = study_of(sc)
     if not study.engine and (workers is not None or scheduler is not None):
         flag = "--workers" if workers is not None else "--scheduler"
