@@ -94,3 +94,21 @@ def test_diverging_filter(short_arc, tmp_path, capsys):
     assert "the filter diverged" in _one_line(capsys)
     assert main([*args, "--check"]) == 1
     assert "the filter diverged" in _one_line(capsys)
+
+
+@pytest.mark.parametrize(
+    "model, degree, expected",
+    [
+        ("egm96", 15, "model.field_degree: expected 2 to 12 (the egm96 field holds degrees 2–12)"),
+        ("egm2008", 21, "model.field_degree: expected an integer in [2, 20] (got 21)"),
+        ("egm2020", 12, "model.field_model: expected one of 'egm2008', 'egm96'"),
+    ],
+)
+def test_field_beyond_its_model(short_arc, tmp_path, capsys, model, degree, expected):
+    _, _, toml, _ = short_arc
+    sc = tmp_path / "field.toml"
+    text = toml.replace('field_model = "egm2008"', f'field_model = "{model}"')
+    sc.write_text(text.replace("field_degree = 20", f"field_degree = {degree}"), encoding="utf-8")
+    assert main(["validate", str(sc)]) == 2
+    line = _one_line(capsys)
+    assert str(sc) in line and expected in line

@@ -29,6 +29,10 @@ What the input file does not give, and how it is chosen here (stated, not fitted
   the drift may change the leak by its own a-priori size over the arc;
 - the spacecraft mass for the process noise: 5,370 kg (the file's commented ``mass``: Orekit
   runs with its 1,000 kg default, which only scales drag and SRP — estimated there);
+- the gravity field: Orekit's ``central.body.degree``/``order`` (20×20) of EIGEN-6S, its
+  tutorial data's field; here EGM2008 to the same degree and order (``[model]``; the nearest
+  field the package holds, also a GRACE-era solution), and the process noise's Kaula sum up to
+  that degree (``kaula_degree``) — so it covers no field degree the dynamics carry;
 - the reference solution: Orekit's least-squares state and range biases quoted in issue #14
   (``NumericalOrbitDeterminationTest.testW3B``), for the differences in the summary only.
 """
@@ -240,6 +244,10 @@ def scenario_text(cfg, rows, eop, stations) -> str:
         f"area_m2 = {float(cfg['drag.area'])!r}",
         f"cr = {float(cfg['solar.radiation.pressure.cr'])!r}",
         f"cd = {float(cfg['drag.cd'])!r}",
+        "",
+        "[model]  # Orekit's field (EIGEN-6S) to its degree and order: EGM2008, the nearest held",
+        'field_model = "egm2008"',
+        f"field_degree = {min(int(cfg['central.body.degree']), int(cfg['central.body.order']))}",
         "",
         "[process_noise]",
         f"kaula_degree = {int(cfg['central.body.degree'])}",

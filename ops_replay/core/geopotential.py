@@ -1,7 +1,15 @@
-"""The Earth's gravity field beyond J2: EGM96 spherical harmonics to degree and order 12.
+"""The Earth's gravity field beyond J2: spherical harmonics of EGM2008 to degree and order 20
+(the default) or EGM96 to 12.
 
-Coefficients: ``ops_replay/data/egm96_n12.txt`` (Lemoine et al. 1998, NASA/TP-1998-206861;
-fully normalised, tide-free; GM = 3.986004415e14 m³/s², R = 6378136.3 m), de-normalised with
+Coefficients (fully normalised, tide-free; both GM = 3.986004415e14 m³/s², R = 6378136.3 m):
+
+- ``ops_replay/data/egm2008_n20.txt``: EGM2008 (Pavlis et al. 2012, *J. Geophys. Res.* 117,
+  B04406), degrees 2–20, made by ``tools/make_field.py`` and checked there and in the tests
+  against the independent GRACE-only model GGM05S (``tests/data/ggm05s_n20.txt``);
+- ``ops_replay/data/egm96_n12.txt``: EGM96 (Lemoine et al. 1998, NASA/TP-1998-206861),
+  degrees 2–12;
+
+de-normalised with
 N_nm = √((2 − δ_0m)(2n + 1)(n − m)!/(n + m)!) (Montenbruck & Gill, *Satellite Orbits*, 2000,
 Eq. 3.13). The acceleration in the Earth-fixed frame comes from Cunningham's recursions of
 V_nm and W_nm (M&G Eqs. 3.29–3.31):
@@ -19,7 +27,7 @@ Far from the Earth the high degrees vanish as (R/r)ⁿ: :meth:`Field.degree_at` 
 sum at the highest degree n whose bound a_n(r) = 2 (n + 1) (GM/r²) (R/r)ⁿ √(2n + 1) σ̄_n (σ̄_n the
 RMS of the degree's normalised C̄_nm, S̄_nm; the normalised Legendre functions are below
 √(2n + 1) · 2 in size) is at least :data:`NEGLIGIBLE_M_S2` — at the W3B orbit's apogee that is
-degree 6, at its perigee all twelve.
+degree 6, at its perigee all twenty.
 
 The C20 term is left out of :func:`acceleration_itrf` when ``with_c20`` is false: the orbit
 dynamics carry J2 in closed form about the true pole (:mod:`.orbit_dynamics`), so that the
@@ -35,20 +43,34 @@ from importlib import resources
 
 import numpy as np
 
-__all__ = ["EGM96_GM_M3_S2", "EGM96_R_M", "MAX_DEGREE", "Field", "acceleration_itrf", "egm96"]
+__all__ = [
+    "EGM96_GM_M3_S2",
+    "EGM96_R_M",
+    "MAX_DEGREE",
+    "MODELS",
+    "Field",
+    "acceleration_itrf",
+    "egm96",
+    "field_of",
+    "load",
+    "read_coefficients",
+]
 
-EGM96_GM_M3_S2 = 3.986004415e14
+EGM96_GM_M3_S2 = 3.986004415e14  # EGM96 and EGM2008 alike
 EGM96_R_M = 6378136.3
-MAX_DEGREE = 12
-_DATA = "egm96_n12.txt"
+MODELS = {"egm2008": ("egm2008_n20.txt", 20), "egm96": ("egm96_n12.txt", 12)}
+"""Model name → (coefficient file in ``ops_replay.data``, its highest degree)."""
+MAX_DEGREE = MODELS["egm96"][1]
 NEGLIGIBLE_M_S2 = 1e-12
 """A degree whose bound is below this (m/s²; ½ a t² < 2 m over 16 h) is not summed."""
 
 
 @dataclass(frozen=True)
 class Field:
-    """A truncated field: un-normalised C_nm, S_nm as (degree + 1)² tables (row n, column m)."""
+    """A truncated field: un-normalised C_nm, S_nm as (degree + 1)² tables (row n, column m).
+    Two fields are equal (and share cached term tables) when name and degree are."""
 
+    name: str
     degree: int
     gm_m3_s2: float
     r_m: float
@@ -79,14 +101,10 @@ def normalisation(n: int, m: int) -> float:
     return math.sqrt((2 - (m == 0)) * (2 * n + 1) * math.factorial(n - m) / math.factorial(n + m))
 
 
-@cache
-def egm96(degree: int = MAX_DEGREE) -> Field:
-    """EGM96 truncated at ``degree`` (2–12), un-normalised."""
-    if not 2 <= degree <= MAX_DEGREE:
-        raise ValueError(f"EGM96 degree: expected 2 to {MAX_DEGREE} (got {degree})")
+def read_coefficients(text: str, degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """Un-normalised C_nm, S_nm to ``degree`` from ``n m C̄ S̄`` rows ('#' lines are notes)."""
     c = np.zeros((degree + 1, degree + 1))
     s = np.zeros((degree + 1, degree + 1))
-    text = resources.files("ops_replay.data").joinpath(_DATA).read_text(encoding="ascii")
     for line in text.splitlines():
         if not line.strip() or line.startswith("#"):
             continue
@@ -95,6 +113,28 @@ def egm96(degree: int = MAX_DEGREE) -> Field:
         if n <= degree:
             k = normalisation(n, m)
             c[n, m], s[n, m] = float(c_s) * k, float(s_s) * k
+    return c, s
+
+
+@cache
+def load(model: str, degree: int) -> Field:
+    """``model`` (a key of :data:`MODELS`) truncated at ``degree``, un-normalised."""
+    name, top = MODELS[model]
+    if not 2 <= degree <= top:
+        raise ValueError(f"{model.upper()} degree: expected 2 to {top} (got {degree})")
+    text = resources.files("ops_replay.data").joinpath(name).read_text(encoding="ascii")
+    return field_of(model, *read_coefficients(text, degree))
+
+
+def egm96(degree: int = MAX_DEGREE) -> Field:
+    """EGM96 truncated at ``degree`` (2–12), un-normalised."""
+    return load("egm96", degree)
+
+
+def field_of(name: str, c: np.ndarray, s: np.ndarray) -> Field:
+    """The :class:`Field` ``name`` of un-normalised tables (GM, R of EGM96/EGM2008), with its
+    reach."""
+    degree = c.shape[0] - 1
     reach = [math.inf] * (degree + 1)
     for n in range(3, degree + 1):
         sigma = math.sqrt(
@@ -104,7 +144,7 @@ def egm96(degree: int = MAX_DEGREE) -> Field:
         k = 2.0 * (n + 1) * EGM96_GM_M3_S2 / EGM96_R_M**2 * math.sqrt(2 * n + 1) * sigma
         # k (R/r)^(n+2) = NEGLIGIBLE  ⇒  r = R (k/NEGLIGIBLE)^(1/(n+2))
         reach[n] = EGM96_R_M * (k / NEGLIGIBLE_M_S2) ** (1.0 / (n + 2))
-    return Field(degree, EGM96_GM_M3_S2, EGM96_R_M, c, s, tuple(reach))
+    return Field(name, degree, EGM96_GM_M3_S2, EGM96_R_M, c, s, tuple(reach))
 
 
 @cache

@@ -13,11 +13,12 @@ empirical acceleration).
   at mid-arc, :mod:`.precession`) — not about EME2000's z, which precession has moved by
   ≈ 2.6e-3 rad by 2010 (3.7e-5 m/s² at a 210 km perigee): with s = p·r,
   a_J2 = −(3/2) J2 μ R²/r⁵ [(1 − 5 s²/r²) r + 2 s p] (Vallado Eq. 8-30 in vector form);
-- the rest of the gravity field, EGM96 to degree and order ``field.degree`` (≤ 12) without
-  its C20 (:mod:`.geopotential`, Cunningham's recursions, M&G §3.2.4–3.2.5), evaluated in the
-  Earth-fixed frame: r_ITRF = W R3(θ₀ + ω t) (P N)ᵀ r (:class:`EarthRotation`) — the GAST at
-  the forces' epoch advanced at the Earth's sidereal rate (its rate changes by < 1e-12 rad/s over a
-  day), precession–nutation and polar motion held at mid-arc (they move < 1e-9 rad in a day);
+- the rest of the gravity field, EGM2008 (or EGM96) to degree and order ``field.degree``
+  (≤ 20; ≤ 12) without its C20 (:mod:`.geopotential`, Cunningham's recursions, M&G
+  §3.2.4–3.2.5), evaluated in the Earth-fixed frame: r_ITRF = W R3(θ₀ + ω t) (P N)ᵀ r
+  (:class:`EarthRotation`) — the GAST at the forces' epoch advanced at the Earth's sidereal rate
+  (its rate changes by < 1e-12 rad/s over a day), precession–nutation and polar motion held
+  at mid-arc (they move < 1e-9 rad in a day);
 - Sun and Moon point masses, a = GM_b [(s_b − r)/|s_b − r|³ − s_b/|s_b|³] (Montenbruck &
   Gill Eq. 3.37, the indirect term included), s_b from :mod:`.ephemeris` (M&G §3.3.2)
   tabulated every 600 s over the arc and interpolated linearly (the Moon's position then errs

@@ -24,7 +24,8 @@ Gauss–Markov process; Tapley, Schutz & Born §4.9). σ_u² is the sum of the s
 - the gravity field beyond J2 up to ``kaula_degree`` (Orekit: 20), Kaula's rule
   (Kaula 1966, *Theory of Satellite Geodesy*, Eq. 5.12; normalised coefficients ≈ 1e-5/n²):
   a_n ≈ (n + 1) (μ/r²) (R/r)ⁿ √(2n+1) · 1e-5/n², summed in quadrature over the degrees
-  the dynamics do not carry: n = 3…N without the EGM96 field, n = d + 1…N with it to degree d;
+  the dynamics do not carry: n = 3…N without the field, n = d + 1…N with it to degree d (with
+  the default EGM2008 20×20 and N = 20, none);
 - solar radiation pressure, P_⊙ C_R A/m with P_⊙ = 4.56e-6 N/m² (M&G Eq. 3.75);
 - drag, ½ ρ(h) v² C_D A/m with ρ of :mod:`.atmosphere` (Vallado Table 8-4);
 

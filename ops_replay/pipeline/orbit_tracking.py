@@ -21,9 +21,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..core import geopotential
 from ..core.earth_orientation import eop_at, itrf_from_eme2000_parts, tt_centuries
 from ..core.frames import enu_from_ecef_matrix, geodetic_to_ecef
-from ..core.geopotential import egm96
 from ..core.kalman import chi2_bounds
 from ..core.orbit_dynamics import N_ORBIT, EarthRotation, OrbitForces, body_table, propagate
 from ..core.orbit_ekf import (
@@ -173,7 +173,9 @@ def setup(sc, obs: Observations, off: str | None = None) -> FilterSetup:
         use_sun=terms_on["sun_moon"],
         use_moon=terms_on["sun_moon"],
         use_empirical=terms_on["empirical"],
-        field=egm96(sc.model.field_degree) if terms_on["field"] else None,
+        field=geopotential.load(sc.model.field_model, sc.model.field_degree)
+        if terms_on["field"]
+        else None,
         rotation=EarthRotation(a, w),
     )
     stations = []

@@ -15,6 +15,7 @@ from typing import Annotated, Any, Literal, Self
 
 from pydantic import Field, field_validator, model_validator
 
+from ..core.geopotential import MODELS
 from .fields import (
     EARTH_MU_RANGE,
     EARTH_RADIUS_RANGE_M,
@@ -164,14 +165,27 @@ class ModelTerms(ScenarioTable):
     """Switch model terms off (the per-term table does it in turn)."""
 
     j2: Flag = True
-    # the gravity field beyond J2: EGM96 to degree and order field_degree (2–12)
+    # the gravity field beyond J2: field_model (EGM2008 to 20 or EGM96 to 12) to degree and
+    # order field_degree
     field: Flag = True
-    field_degree: Annotated[Integer, Field(ge=2, le=12)] = 12
+    field_model: Literal["egm2008", "egm96"] = "egm2008"
+    field_degree: Annotated[Integer, Field(ge=2, le=20)] = 20
     sun_moon: Flag = True
     empirical: Flag = True
     light_time: Flag = True
     refraction: Flag = True
     troposphere: Flag = True
+
+    @model_validator(mode="after")
+    def _degree_in_model(self) -> Self:
+        top = MODELS[self.field_model][1]
+        if self.field_degree > top:
+            raise expected(
+                f"2 to {top} (the {self.field_model} field holds degrees 2–{top})",
+                "field_degree",
+                got=self.field_degree,
+            )
+        return self
 
 
 class Divergence(ScenarioTable):

@@ -100,13 +100,6 @@ def test_range_biases_within_300_m_of_orekit(w3b):
         assert abs(got[station] - ls) <= 300.0, (station, got[station], ls)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the final EKF state propagated back 15.9 h through the 210 km perigee lands ≈2.9 km "
-    "from Orekit's LS state (0.7 of the filter's own 1σ there, ≈4 km): with EGM96 to 12×12 it "
-    "came from 8.2 km; drag does not close it (Cd 2: 3.5 km, Cd 0.2: 2.9 km) and the field's "
-    "degrees 13–20 (Orekit: 20×20) have no coefficients here; see the per-term table",
-)
 def test_final_state_back_at_epoch_within_2_km_of_orekit(w3b):
     import math
 
@@ -131,9 +124,9 @@ def test_term_table_has_every_term(w3b):
     # switching the refraction off must show in the elevation residuals (≈0.04° at 20°)
     refr = next(t for t in w3b["term_table"] if t["term"] == "refraction")
     assert refr["prefit_rms_el_deg"] > full["prefit_rms_el_deg"]
-    # the field beyond J2 (EGM96 12×12) is what carries the state through the 210 km perigee:
+    # the field beyond J2 (EGM2008 20×20) is what carries the state through the 210 km perigee:
     # without it the back-propagated state lands kilometres further from Orekit's, and the
-    # range biases further from Orekit's (measured: 8.2 km against 2.9 km; 125 m against 45 m)
+    # range biases further from Orekit's (measured: 8.2 km against 0.19 km; 125 m against 34 m)
     fld = next(t for t in w3b["term_table"] if t["term"] == "field")
     assert fld["initial_position_difference_m"] > full["initial_position_difference_m"] + 3000.0
     assert fld["max_range_bias_difference_m"] > full["max_range_bias_difference_m"] + 50.0

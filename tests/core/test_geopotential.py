@@ -1,9 +1,13 @@
-"""EGM96 to degree 12 (ops_replay.core.geopotential) against two independent methods:
+"""The gravity field (ops_replay.core.geopotential: EGM2008 to 20, EGM96 to 12) against
+independent methods and models:
 
 - the potential summed directly from scipy's associated Legendre functions (``lpmv``, with its
   Condon–Shortley phase removed), differentiated numerically: the recursions' acceleration must
   be its gradient;
-- the C20 term alone against the closed-form J2 acceleration (Vallado 4th ed. Eq. 8-30).
+- the C20 term alone against the closed-form J2 acceleration (Vallado 4th ed. Eq. 8-30);
+- EGM2008's coefficients against an independent model: GGM05S (GRACE alone; Ries et al. 2016,
+  CSR-16-02; ``tests/data/ggm05s_n20.txt``) for degrees 3–20, and the package's EGM96 (Lemoine
+  et al. 1998) for degrees 3–12 — as accelerations, in m/s², where the W3B orbit flies.
 """
 
 import math
@@ -12,7 +16,18 @@ import numpy as np
 import pytest
 from scipy.special import lpmv
 
-from ops_replay.core.geopotential import EGM96_R_M, acceleration_itrf, egm96, normalisation
+from ops_replay.core.geopotential import (
+    EGM96_R_M,
+    acceleration_itrf,
+    egm96,
+    field_of,
+    load,
+    normalisation,
+    read_coefficients,
+)
+from tests.conftest import REPO_ROOT
+
+PERIGEE_M = EGM96_R_M + 210e3  # W3B's perigee radius
 
 
 def _potential(r: np.ndarray, f, with_c20: bool) -> float:
@@ -31,14 +46,15 @@ def _potential(r: np.ndarray, f, with_c20: bool) -> float:
 @pytest.mark.parametrize(
     "r",
     [
-        (EGM96_R_M + 210e3, 0.0, 0.0),  # W3B's perigee height, on the equator
+        (PERIGEE_M, 0.0, 0.0),  # W3B's perigee height, on the equator
         (3.1e6, -4.2e6, 3.9e6),  # mid-latitudes, 300 km up
         (1.0e6, 2.0e6, 6.5e6),  # high latitude
         (-2.0e7, 1.5e7, 4.0e6),  # near GTO apogee
     ],
 )
-def test_the_recursions_are_the_gradient_of_the_legendre_series(r):
-    f = egm96(12)
+@pytest.mark.parametrize("model, degree", [("egm96", 12), ("egm2008", 20)])
+def test_the_recursions_are_the_gradient_of_the_legendre_series(r, model, degree):
+    f = load(model, degree)
     r = np.array(r, float)
     a = acceleration_itrf(r, f, with_c20=True)
     h = 1.0  # m: central differences, truncation ~ h² U''' ≪ 1e-12 m/s²
@@ -78,14 +94,72 @@ def test_normalisation_and_the_published_sectoral():
     assert egm96(12).c.shape == (13, 13)
     with pytest.raises(ValueError, match="degree"):
         egm96(13)
+    with pytest.raises(ValueError, match="degree"):
+        load("egm2008", 21)
+    # EGM2008's C̄20 (Pavlis et al. 2012, tide-free) and its last row as published
+    f = load("egm2008", 20)
+    assert f.c[2, 0] == pytest.approx(-0.484165143790815e-3 * math.sqrt(5), rel=1e-14)
+    assert f.s[20, 20] == pytest.approx(-0.126949126479726e-7 * normalisation(20, 20), rel=1e-14)
+
+
+def _directions(k: int, seed: int) -> np.ndarray:
+    u = np.random.default_rng(seed).normal(size=(k, 3))
+    return u / np.linalg.norm(u, axis=1, keepdims=True)
+
+
+def _ggm05s():
+    text = (REPO_ROOT / "tests" / "data" / "ggm05s_n20.txt").read_text(encoding="ascii")
+    return field_of("ggm05s", *read_coefficients(text, 20))
+
+
+def test_egm2008_degrees_13_to_20_agree_with_ggm05s_at_perigee():
+    """Two independent solutions (EGM2008: GRACE + surface gravity + altimetry; GGM05S: GRACE
+    alone) agree on every normalised coefficient of degrees 3–20 to 1e-10 (measured 4.9e-11;
+    the coefficients' RMS per degree is 2e-8 to 1.5e-6), and give the same acceleration of
+    degrees 13–20 at the W3B perigee to 5e-8 m/s² (measured 1.8e-8; one coefficient wrong by
+    1e-9 would move it by ≈ 6e-7 m/s² there), while those degrees reach ≈ 1e-4 m/s²: the terms
+    a 12×12 field leaves out."""
+    e, g = load("egm2008", 20), _ggm05s()
+    assert e != g  # different fields: no cached term table shared between them
+    k = np.array([[normalisation(n, m) if m <= n else 1.0 for m in range(21)] for n in range(21)])
+    for a, b in ((e.c, g.c), (e.s, g.s)):
+        assert np.max(np.abs(a - b)[3:] / k[3:]) < 1e-10
+    worst = biggest = 0.0
+    for u in _directions(200, 11):
+        r = PERIGEE_M * u
+        hi_e = acceleration_itrf(r, e) - acceleration_itrf(r, e, degree=12)
+        hi_g = acceleration_itrf(r, g) - acceleration_itrf(r, g, degree=12)
+        worst = max(worst, float(np.linalg.norm(hi_e - hi_g)))
+        biggest = max(biggest, float(np.linalg.norm(hi_e)))
+    assert worst < 5e-8
+    assert biggest > 5e-5
+
+
+def test_egm2008_to_12_agrees_with_egm96_at_perigee():
+    """EGM2008 and EGM96 (both tide-free), degrees 3–12: coefficients within 2e-9 of each other
+    (measured 1.5e-9: EGM96 predates GRACE), the acceleration at the W3B perigee (C20 left out
+    as in the dynamics) within 2e-6 m/s² (measured 1.05e-6), against ≈ 5e-4 m/s² of the
+    terms."""
+    e, g = load("egm2008", 12), egm96(12)
+    k = np.array([[normalisation(n, m) if m <= n else 1.0 for m in range(13)] for n in range(13)])
+    for a, b in ((e.c, g.c), (e.s, g.s)):
+        assert np.max(np.abs(a - b)[3:] / k[3:]) < 2e-9
+    worst = biggest = 0.0
+    for u in _directions(200, 12):
+        r = PERIGEE_M * u
+        worst = max(worst, float(np.linalg.norm(acceleration_itrf(r, e) - acceleration_itrf(r, g))))
+        biggest = max(biggest, float(np.linalg.norm(acceleration_itrf(r, g))))
+    assert worst < 2e-6
+    assert biggest > 3e-4
 
 
 @pytest.mark.parametrize("r_m", [7.0e6, 1.5e7, 2.5e7, 4.2e7, 1.0e8])
-def test_the_truncation_by_radius_leaves_out_only_negligible_degrees(r_m):
+@pytest.mark.parametrize("model, degree", [("egm96", 12), ("egm2008", 20)])
+def test_the_truncation_by_radius_leaves_out_only_negligible_degrees(r_m, model, degree):
     """What :meth:`Field.degree_at` leaves out at r is below a few times NEGLIGIBLE_M_S2."""
     from ops_replay.core.geopotential import NEGLIGIBLE_M_S2
 
-    f = egm96(12)
+    f = load(model, degree)
     worst = 0.0
     for u in np.random.default_rng(7).normal(size=(20, 3)):
         r = r_m * u / np.linalg.norm(u)
@@ -93,4 +167,4 @@ def test_the_truncation_by_radius_leaves_out_only_negligible_degrees(r_m):
         omitted = acceleration_itrf(r, f) - acceleration_itrf(r, f, degree=d)
         worst = max(worst, float(np.linalg.norm(omitted)))
     assert worst <= 10 * NEGLIGIBLE_M_S2
-    assert f.degree_at(7.0e6) == 12 and f.degree_at(1.0e8) < 5
+    assert f.degree_at(7.0e6) == degree and f.degree_at(1.0e8) < 5
