@@ -476,6 +476,7 @@ def _summary(sc, obs, res, s, rows, tdm_path, run_time_s) -> OrbitSummary:
     reference = None
     if sc.reference is not None:
         reference = Reference(
+            source=sc.reference.source,
             initial_position_difference_m=_ref_distance(sc, s, xb),
             range_bias_difference_m={
                 n: float(res.x_final[N_ORBIT + 3 * names.index(n)] - b)

@@ -130,3 +130,21 @@ def test_term_table_has_every_term(w3b):
     fld = next(t for t in w3b["term_table"] if t["term"] == "field")
     assert fld["initial_position_difference_m"] > full["initial_position_difference_m"] + 3000.0
     assert fld["max_range_bias_difference_m"] > full["max_range_bias_difference_m"] + 50.0
+
+
+def test_recording_summary_leads_with_the_reference_figures(w3b):
+    """The Summary tab a reviewer lands on states the back-propagated distance from Orekit's
+    state, its 3σ and the worst range-bias difference above the tables."""
+    from types import SimpleNamespace
+
+    from ops_replay.products.summary.orbit import OrbitSummary
+    from ops_replay.sinks.rerun.orbit import summary_markdown
+
+    md = summary_markdown(SimpleNamespace(summary=OrbitSummary.model_validate(w3b)))
+    ref = w3b["reference"]
+    head = md[: md.index("**Residuals**")]
+    assert ref["source"].startswith("Orekit batch least squares")
+    assert f"**{ref['initial_position_difference_m']:,.0f} m** from it" in head
+    worst = max(abs(v) for v in ref["range_bias_difference_m"].values())
+    assert f"range biases within {worst:,.0f} m" in head
+    assert "**Pre-fit RMS from 2010-11-02T10:00:00" in head

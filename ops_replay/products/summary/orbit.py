@@ -78,6 +78,7 @@ class NisFigures(SummaryModel):
 class Reference(SummaryModel):
     """Differences from the scenario's reference solution (Orekit's least squares)."""
 
+    source: str | None = Field(default=None, description="the reference's source, as stated")
     initial_position_difference_m: float
     range_bias_difference_m: dict[str, float]
 

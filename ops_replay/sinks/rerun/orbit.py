@@ -199,11 +199,48 @@ def send_all(rec: rr.RecordingStream, p: OrbitProducts) -> None:
             static=True)  # fmt: skip
 
 
+def headline(s) -> list[str]:
+    """The figures a reviewer checks first, above the tables: against the reference (when the
+    scenario gives one), the pre-fit RMS after convergence, the NIS means."""
+    out = []
+    if (ref := s.reference) is not None:
+        b = s.initial_epoch_state
+        d = ref.range_bias_difference_m
+        worst = max(d, key=lambda k: abs(d[k])) if d else None
+        source = ref.source or "the scenario's"
+        out.append(
+            f"**Against the reference** ({source}): the final state "
+            f"carried back to {b.epoch_utc} lands "
+            f"**{ref.initial_position_difference_m:,.0f} m** from it (the filter's 3σ there: "
+            f"{b.position_3sigma_m:,.0f} m)"
+            + (f"; range biases within {abs(d[worst]):,.0f} m ({worst})" if worst else "")
+        )
+        out.append("")
+    pf = s.prefit_from
+
+    def v(x, unit, d):
+        return "–" if x is None else f"{x:.{d}f}{unit}"
+
+    out += [
+        f"**Pre-fit RMS from {pf.from_utc}**: range {v(pf.range_rms_m, ' m', 1)}, "
+        f"az {v(pf.az_rms_deg, '°', 4)}, el {v(pf.el_rms_deg, '°', 4)}",
+        "",
+    ]
+    n = s.nis
+    out += [
+        f"**NIS mean**: ranges {v(n.mean_range, ' (χ²(1): 1)', 2)}, az/el pairs "
+        f"{v(n.mean_azel, ' (χ²(2): 2)', 2)}",
+        "",
+    ]
+    return out
+
+
 def summary_markdown(p: OrbitProducts) -> str:
     s = p.summary
     lines = [f"# {s.scenario}: {s.satellite}", "", f"TDM: `{s.tdm}`", ""]
     m = s.measurements
     lines += [f"**Measurements used**: {m.total} ({m.range} ranges, {m.azel} az/el pairs)", ""]
+    lines += headline(s)
     lines += ["| station | ranges | az/el |", "|---|---|---|"]
     lines += [f"| {c.station} | {c.range} | {c.azel} |" for c in m.per_station]
     lines += ["", "**Residuals** (pre-fit / post-update)", "",
