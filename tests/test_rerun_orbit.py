@@ -44,3 +44,21 @@ def test_sigma_lines_break_between_passes():
     t_b, v_b = _gaps_broken(t, np.arange(8.0))
     assert t_b.size == 9 and np.isnan(v_b[5]) and t[4] < t_b[5] < t[5]  # one break, mid-gap
     assert np.array_equal(np.delete(v_b, 5), np.arange(8.0))
+
+
+def test_reference_range_bias_line_is_the_estimate_less_the_difference():
+    """The bias tab's reference line (the scenario's [reference], e.g. Orekit's LS) sits at the
+    final range-bias estimate minus the summary's difference from it; none without one."""
+    from types import SimpleNamespace as NS
+
+    from ops_replay.sinks.rerun.orbit import _reference_range_bias
+
+    x = np.zeros((3, 18))
+    x[-1, 12 + 3 * 1] = 13462.5  # station 1's range bias, final estimate
+    x[0, 12 + 3 * 1] = 99999.0  # an early estimate: not the one compared
+    ref = NS(range_bias_difference_m={"Uralla": 12.25})
+    p = NS(summary=NS(reference=ref), stations=(NS(name="Fucino"), NS(name="Uralla")), x=x)
+    assert _reference_range_bias(p, "Uralla") == 13450.25
+    assert _reference_range_bias(p, "Fucino") is None  # no reference value for it
+    assert _reference_range_bias(NS(summary=NS(reference=None), stations=p.stations, x=x),
+                                 "Uralla") is None  # fmt: skip

@@ -42,6 +42,7 @@ KINDS = (("range", "m", 0, 0, 1.0), ("az", "deg", 1, 0, DEG), ("el", "deg", 1, 1
 PRE = (230, 120, 30)
 POST = (40, 110, 220)
 BOUND = (150, 150, 150)
+REFERENCE = (235, 235, 235)  # another tool's solution (the scenario's [reference])
 STATION_COLORS = [(230, 80, 80), (80, 180, 80), (80, 120, 230), (220, 170, 40), (170, 80, 200),
                   (40, 190, 190), (200, 100, 40), (120, 120, 120)]  # fmt: skip
 PRE_BOUND = "±3σ = ±3√S"
@@ -142,6 +143,16 @@ def _residual_view_data(p: OrbitProducts, k: int, want: int, c: int, scale: floa
     )
 
 
+def _reference_range_bias(p: OrbitProducts, station: str) -> float | None:
+    """The reference solution's range bias of ``station`` (m), if the scenario gives one: the
+    final estimate less the summary's difference from it."""
+    ref = p.summary.reference
+    if ref is None or station not in ref.range_bias_difference_m:
+        return None
+    k = [st.name for st in p.stations].index(station)
+    return float(p.x[-1, N_ORBIT + 3 * k]) - ref.range_bias_difference_m[station]
+
+
 def send_all(rec: rr.RecordingStream, p: OrbitProducts) -> None:
     send_recording_name(rec, p.info)
     send_properties(rec, p.info)
@@ -164,6 +175,9 @@ def send_all(rec: rr.RecordingStream, p: OrbitProducts) -> None:
                    "± 3σ", BOUND)  # fmt: skip
             _lines(rec, paths.orbit_bias(st.name, kind, "minus3sigma"), p.t_ns, est - 3 * sig,
                    "± 3σ", BOUND)  # fmt: skip
+            if kind == "range" and (ref := _reference_range_bias(p, st.name)) is not None:
+                _lines(rec, paths.orbit_bias(st.name, kind, "reference"), p.t_ns[[0, -1]],
+                       np.array([ref, ref]), f"reference: {ref:,.1f} m", REFERENCE)  # fmt: skip
         m = p.station == k
         _points(rec, paths.orbit_passes(st.name), p.t_ns[m], p.elevation_rad[m] * DEG,
                 f"{st.name} elevation (deg)", col)  # fmt: skip
@@ -239,8 +253,8 @@ def summary_markdown(p: OrbitProducts) -> str:
     s = p.summary
     lines = [f"# {s.scenario}: {s.satellite}", "", f"TDM: `{s.tdm}`", ""]
     m = s.measurements
-    lines += [f"**Measurements used**: {m.total} ({m.range} ranges, {m.azel} az/el pairs)", ""]
     lines += headline(s)
+    lines += [f"**Measurements used**: {m.total} ({m.range} ranges, {m.azel} az/el pairs)", ""]
     lines += ["| station | ranges | az/el |", "|---|---|---|"]
     lines += [f"| {c.station} | {c.range} | {c.azel} |" for c in m.per_station]
     lines += ["", "**Residuals** (pre-fit / post-update)", "",

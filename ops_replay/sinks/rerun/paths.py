@@ -449,5 +449,6 @@ def orbit_residuals(station: str, kind: str) -> str:
 
 
 def orbit_bias(station: str, kind: str, leaf: str | None = None) -> str:
-    """A station's bias estimate of one kind (``leaf``: estimate, plus3sigma, minus3sigma)."""
+    """A station's bias estimate of one kind (``leaf``: estimate, plus3sigma, minus3sigma;
+    reference: the scenario's reference solution, range only)."""
     return _join(f"{ORBIT_BIASES}/{station}/{kind}", leaf)
