@@ -107,6 +107,29 @@ def _directions(k: int, seed: int) -> np.ndarray:
     return u / np.linalg.norm(u, axis=1, keepdims=True)
 
 
+def _max_normalised_difference(e, g) -> float:
+    """max |ΔC̄|, |ΔS̄| of degrees ≥ 3 between two fields of the same degree."""
+    d = e.degree
+    k = np.array([[normalisation(n, m) if m <= n else 1.0 for m in range(d + 1)]
+                  for n in range(d + 1)])  # fmt: skip
+    return max(float(np.max(np.abs(a - b)[3:] / k[3:])) for a, b in ((e.c, g.c), (e.s, g.s)))
+
+
+def _worst_and_biggest(e, g, seed: int, below: int | None = None) -> tuple[float, float]:
+    """Over 200 directions at the W3B perigee: the largest |a_e − a_g| and |a_e| (m/s²), of
+    the degrees above ``below`` if given, else of the whole field less C20."""
+    worst = biggest = 0.0
+    for u in _directions(200, seed):
+        r = PERIGEE_M * u
+        a_e, a_g = acceleration_itrf(r, e), acceleration_itrf(r, g)
+        if below is not None:
+            a_e = a_e - acceleration_itrf(r, e, degree=below)
+            a_g = a_g - acceleration_itrf(r, g, degree=below)
+        worst = max(worst, float(np.linalg.norm(a_e - a_g)))
+        biggest = max(biggest, float(np.linalg.norm(a_e)))
+    return worst, biggest
+
+
 def _ggm05s():
     text = (REPO_ROOT / "tests" / "data" / "ggm05s_n20.txt").read_text(encoding="ascii")
     return field_of("ggm05s", *read_coefficients(text, 20))
@@ -121,16 +144,8 @@ def test_egm2008_degrees_13_to_20_agree_with_ggm05s_at_perigee():
     a 12×12 field leaves out."""
     e, g = load("egm2008", 20), _ggm05s()
     assert e != g  # different fields: no cached term table shared between them
-    k = np.array([[normalisation(n, m) if m <= n else 1.0 for m in range(21)] for n in range(21)])
-    for a, b in ((e.c, g.c), (e.s, g.s)):
-        assert np.max(np.abs(a - b)[3:] / k[3:]) < 1e-10
-    worst = biggest = 0.0
-    for u in _directions(200, 11):
-        r = PERIGEE_M * u
-        hi_e = acceleration_itrf(r, e) - acceleration_itrf(r, e, degree=12)
-        hi_g = acceleration_itrf(r, g) - acceleration_itrf(r, g, degree=12)
-        worst = max(worst, float(np.linalg.norm(hi_e - hi_g)))
-        biggest = max(biggest, float(np.linalg.norm(hi_e)))
+    assert _max_normalised_difference(e, g) < 1e-10
+    worst, biggest = _worst_and_biggest(e, g, 11, below=12)
     assert worst < 5e-8
     assert biggest > 5e-5
 
@@ -141,14 +156,8 @@ def test_egm2008_to_12_agrees_with_egm96_at_perigee():
     as in the dynamics) within 2e-6 m/s² (measured 1.05e-6), against ≈ 5e-4 m/s² of the
     terms."""
     e, g = load("egm2008", 12), egm96(12)
-    k = np.array([[normalisation(n, m) if m <= n else 1.0 for m in range(13)] for n in range(13)])
-    for a, b in ((e.c, g.c), (e.s, g.s)):
-        assert np.max(np.abs(a - b)[3:] / k[3:]) < 2e-9
-    worst = biggest = 0.0
-    for u in _directions(200, 12):
-        r = PERIGEE_M * u
-        worst = max(worst, float(np.linalg.norm(acceleration_itrf(r, e) - acceleration_itrf(r, g))))
-        biggest = max(biggest, float(np.linalg.norm(acceleration_itrf(r, g))))
+    assert _max_normalised_difference(e, g) < 2e-9
+    worst, biggest = _worst_and_biggest(e, g, 12)
     assert worst < 2e-6
     assert biggest > 3e-4
 
