@@ -20,7 +20,10 @@ def view_range_s(view) -> tuple[float, float]:
 
 def test_profile_views_cover_their_case(products):
     for c in products.cases:
-        col = esscan.case_views(c, products.half_fov_rad)
+        col, world = esscan.case_views(c, products.half_fov_rad).contents
+        # the 3-D view beside the plots holds this case's world only (and the Earth)
+        assert world.origin == paths.WORLD and c.label in world.name
+        assert world.contents == [f"+ {paths.EARTH}", f"+ {paths.WORLD}/{c.label}/**"]
         views = [v for v in col.contents if hasattr(v, "properties")]
         views += [v for h in col.contents if not hasattr(h, "properties") for v in h.contents]
         assert len(views) == 6

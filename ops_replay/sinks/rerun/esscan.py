@@ -78,6 +78,8 @@ _KM = 1e-3
 _SUN_ARROW_KM = 8000.0
 _AXIS_ARROW_KM = 5000.0
 _SPACECRAFT_RADIUS_KM = 400.0
+_EYE_RAISE = 0.9  # the 3-D view's eye: this far up the orbit normal per unit towards perigee
+_EYE_REACH = 2.4  # … at this many times the orbit's half-extent from its centre
 _EDGE_COLORS: dict[str, Rgb] = {"open": (46, 204, 113), "close": (231, 76, 60)}
 _SUN_COLOR: Rgb = (255, 200, 0)
 _AXIS_COLORS: list[Rgb] = [(255, 0, 0), (0, 255, 0), (0, 128, 255)]
@@ -618,9 +620,34 @@ def _ts_view(origin, name, t_range, x, ys, contents=None) -> rrb.TimeSeriesView:
     )
 
 
+def orbit_eye(r_km: np.ndarray) -> rrb.EyeControls3D:
+    """A camera that frames the whole orbit r (K × 3, km) and the Earth: aimed at the centre of
+    their bounding box from the perigee side, raised above the orbit plane (the apogee far,
+    the ellipse seen obliquely), z (the pole) up. The viewer's own fit framed the Earth and
+    cut the apogee off."""
+    pts = np.vstack([r_km, np.zeros((1, 3))])
+    centre = 0.5 * (pts.min(axis=0) + pts.max(axis=0))
+    half = float(np.max(np.linalg.norm(pts - centre, axis=1)))
+    normal = np.cross(r_km[0], r_km[len(r_km) // 4])
+    normal /= np.linalg.norm(normal)
+    if normal[2] < 0:
+        normal = -normal
+    to_perigee = -r_km[int(np.argmax(np.linalg.norm(r_km, axis=1)))]
+    to_perigee /= np.linalg.norm(to_perigee)
+    d = to_perigee + _EYE_RAISE * normal
+    eye = centre + _EYE_REACH * half * d / np.linalg.norm(d)
+    return rrb.EyeControls3D(
+        position=tuple(float(x) for x in eye),
+        look_target=tuple(float(x) for x in centre),
+        eye_up=(0.0, 0.0, 1.0),
+    )
+
+
 def case_views(c: CaseProfile, half_fov_rad: float) -> rrb.Container:
     """One case: chord, β + ξ against the FOV limit, altitude, the lanes, AMF readings; each
-    over the whole profile (the AMF readings over their own phase, around the second apogee)."""
+    over the whole profile (the AMF readings over their own phase, around the second apogee);
+    beside them the case's own orbit, Sun direction and body axes in 3-D (the other cases'
+    left out: nine orbits in one view hid each other)."""
     label = c.label
     base = paths.case(label)
     t_range = _case_range(c)
@@ -630,7 +657,7 @@ def case_views(c: CaseProfile, half_fov_rad: float) -> rrb.Container:
 
     a = c.amf
     amf_range = _amf_range(c)
-    return rrb.Vertical(
+    plots = rrb.Vertical(
         _ts_view(at(paths.CHORD_DEG), "Chord width 2ξ (deg)", t_range, c.t_s, [c.chord_rad]),
         _ts_view(
             base,
@@ -678,8 +705,14 @@ def case_views(c: CaseProfile, half_fov_rad: float) -> rrb.Container:
             ),
         ),
         row_shares=[1.0, 1.0, 1.0, 1.0, 1.4],
-        name=label,
     )
+    world = rrb.Spatial3DView(
+        origin=paths.WORLD,
+        contents=[paths.include(paths.EARTH), paths.include_subtree(paths.case_world(label))],
+        name=f"{label}: orbit, Sun and body axes (km)",
+        eye_controls=orbit_eye(c.r_eci_m * _KM),
+    )
+    return rrb.Horizontal(plots, world, column_shares=[3, 2], name=label)
 
 
 def _year_of(p: EsscanProducts) -> str:
@@ -717,16 +750,11 @@ def year_views(p: EsscanProducts) -> list[rrb.Container | rrb.View]:
 
 
 def blueprint(p: EsscanProducts) -> rrb.Blueprint:
-    """Default layout: the cases (tabs) and the 3-D orbit over the whole profiles on
+    """Default layout: the cases (tabs, each with its 3-D orbit) over the whole profiles on
     ``time_since_injection`` (paused at injection); the year in static tabs of its own."""
     return rrb.Blueprint(
         rrb.Tabs(
-            rrb.Horizontal(
-                rrb.Tabs(*(case_views(c, p.half_fov_rad) for c in p.cases), name="Cases"),
-                rrb.Spatial3DView(origin=paths.WORLD, name="Orbit, Sun and body axes (km)"),
-                column_shares=[3, 2],
-                name="Profiles",
-            ),
+            rrb.Tabs(*(case_views(c, p.half_fov_rad) for c in p.cases), name="Profiles"),
             *year_views(p),
             active_tab=0,
         ),

@@ -275,8 +275,8 @@ def amf(label: str, leaf: str | None = None) -> str:
     return _join(case(label, AMF), leaf)
 
 
-def case_world(label: str, leaf: str) -> str:
-    return f"{WORLD}/{label}/{leaf}"
+def case_world(label: str, leaf: str | None = None) -> str:
+    return _join(f"{WORLD}/{label}", leaf)
 
 
 def year_edge(series: str, edge: str) -> str:
