@@ -251,6 +251,12 @@ class ScenarioFile(ScenarioTable):
             raise expected("one of " + ", ".join(repr(n) for n in studies.names()))
         return study
 
+    def expect_names(self) -> dict[str, frozenset[str]]:
+        """The names the scenario declares, by domain (``station``, ``filter``), that its
+        ``[expect]`` keys may use under the summary's marked dicts (``products.summary.expect``);
+        a domain left out is not checked before the run."""
+        return {}
+
     @property
     def path(self) -> Path:
         """The scenario file this was loaded from."""

@@ -239,4 +239,4 @@ def _check_expect_keys(scenario: ScenarioFile, shown: str) -> None:
     for table, part in study.expect_tables():
         bounds = getattr(scenario, table, None)
         if bounds:
-            require_expect_keys(study.load(part), bounds, shown, table)
+            require_expect_keys(study.load(part), bounds, shown, table, scenario.expect_names())

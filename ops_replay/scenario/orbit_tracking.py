@@ -239,6 +239,10 @@ class OrbitTrackingScenario(ScenarioFile):
     reference: ReferenceSolution | None = None
     expect: dict[str, Any] | None = None
 
+    def expect_names(self) -> dict[str, frozenset[str]]:
+        """The station names."""
+        return {"station": frozenset(s.name for s in self.stations)}
+
     @field_validator("stations")
     @classmethod
     def _unique(cls, stations: list[Station]) -> list[Station]:

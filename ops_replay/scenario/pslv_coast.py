@@ -772,6 +772,13 @@ class Scenario(ScenarioFile):
                 )
         return self
 
+    def expect_names(self) -> dict[str, frozenset[str]]:
+        """Station ids, and the radar filters when there is a [tracking] table."""
+        names = {"station": frozenset(s.id for s in self.stations)}
+        if self.tracking is not None:
+            names["filter"] = frozenset(self.tracking.filters)
+        return names
+
     def station(self, station_id: str) -> StationSpec:
         """The station with this id; a :class:`ScenarioError` if there is none."""
         for station in self.stations:

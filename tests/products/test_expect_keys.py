@@ -33,11 +33,13 @@ def test_every_bundled_expect_key_names_a_figure(path: Path) -> None:
     sc = load_scenario(path)
     expect = getattr(sc, "expect", {})
     montecarlo = getattr(sc, "expect_montecarlo", {})
+    names = sc.expect_names()
     if expect:
-        assert check_expect_keys(SCHEMAS[f"{sc.study}.summary"], expect, str(path)) == []
+        model = SCHEMAS[f"{sc.study}.summary"]
+        assert check_expect_keys(model, expect, str(path), names=names) == []
     if montecarlo:
         model = SCHEMAS[f"{sc.study}.montecarlo"]
-        assert check_expect_keys(model, montecarlo, str(path), "expect_montecarlo") == []
+        assert check_expect_keys(model, montecarlo, str(path), "expect_montecarlo", names) == []
 
 
 @pytest.mark.parametrize(
@@ -113,3 +115,61 @@ def test_every_bad_key_is_reported_and_require_raises_a_scenario_error() -> None
     assert str(err.value) == "; ".join(problems)
     assert err.value.exit_code == 2
     require_expect_keys(CoastSummary, ["seed"], "s.toml")  # a good key raises nothing
+
+
+COAST_NAMES = {
+    "station": frozenset({"SHIP_FIJI", "OP1", "OP2"}),
+    "filter": frozenset({"ekf", "lkf_ca"}),
+}
+
+
+@pytest.mark.parametrize(
+    ("key", "domain", "got"),
+    [
+        ("visibility.by_station.SHIP_FJI.aos_s", "station", "SHIP_FJI"),
+        ("pointing.max_error_deg.OP3.truth_start.j2", "station", "OP3"),
+        ("filters.SHIP_FIJI.ekff.pos_rms_m", "filter", "ekff"),
+        ("filters.OP1.lkf_polar.pos_rms_m", "filter", "lkf_polar"),  # a filter not configured
+        ("within_10m.op1.los_rms_m.ekf", "station", "op1"),  # ids are case-sensitive
+    ],
+)
+def test_a_station_or_filter_the_scenario_lacks_is_named_before_the_run(key, domain, got) -> None:
+    """With the scenario's names (``expect_names``), a station or filter it does not declare is
+    refused statically, the allowed names listed."""
+    (msg,) = check_expect_keys(CoastSummary, [key], "s.toml", names=COAST_NAMES)
+    allowed = ", ".join(sorted(COAST_NAMES[domain]))
+    assert msg == f"s.toml: expect.{key}: expected a {domain} of the scenario, one of {allowed} " \
+        f"(got {got!r})"  # fmt: skip
+
+
+def test_declared_names_pass_and_unmarked_dicts_still_take_any_name() -> None:
+    keys = [
+        "visibility.by_station.SHIP_FIJI.aos_s",
+        "filters.OP1.ekf.rejected",
+        "pointing.max_error_deg.OP2.any_chain.any_model",  # chain, model: checked at run time
+        "extrapolation_by_chain.gains.j2.max_err_m",
+    ]
+    assert check_expect_keys(CoastSummary, keys, "s.toml", names=COAST_NAMES) == []
+    # a domain the scenario does not declare is not checked before the run
+    only_stations = {"station": COAST_NAMES["station"]}
+    assert check_expect_keys(CoastSummary, ["filters.OP1.anything.rejected"], "s.toml",
+                             names=only_stations) == []  # fmt: skip
+    mc = "filters.OP1.ekff.consistency.nees.frac_inside"
+    (msg,) = check_expect_keys(MonteCarloSummary, [mc], "s.toml", "expect_montecarlo", COAST_NAMES)
+    assert "expected a filter of the scenario" in msg
+
+
+def test_validate_refuses_an_expect_key_with_a_station_typo(tmp_path, capsys) -> None:
+    from ops_replay.cli import main
+
+    text = (REPO / "scenarios" / "pslv_c25_coast.toml").read_text(encoding="utf-8")
+    bad = text.replace(
+        '"visibility.by_station.SHIP_FIJI.aos_s"', '"visibility.by_station.SHIP_FJI.aos_s"'
+    )
+    assert bad != text
+    sc = tmp_path / "typo.toml"
+    sc.write_text(bad, encoding="utf-8")
+    assert main(["validate", str(sc)]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "expect.visibility.by_station.SHIP_FJI.aos_s: expected a station of the scenario" in line
+    assert "SHIP_FIJI" in line and str(sc) in line

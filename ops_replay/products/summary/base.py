@@ -26,7 +26,8 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any, Self
+from dataclasses import dataclass
+from typing import Annotated, Any, Self
 
 import numpy as np
 from pydantic import (
@@ -38,7 +39,16 @@ from pydantic import (
     model_validator,
 )
 
-__all__ = ["NULL_WHEN_GIVEN", "RunOutputs", "SummaryModel", "non_finite_keys", "summary_json"]
+__all__ = [
+    "NULL_WHEN_GIVEN",
+    "FilterKey",
+    "KeyOf",
+    "RunOutputs",
+    "StationKey",
+    "SummaryModel",
+    "non_finite_keys",
+    "summary_json",
+]
 
 
 class _NullWhenGiven:
@@ -49,6 +59,19 @@ class _NullWhenGiven:
 
 
 NULL_WHEN_GIVEN = _NullWhenGiven()
+
+
+@dataclass(frozen=True)
+class KeyOf:
+    """Metadata of a dict's key type: its keys are names the scenario declares (``domain``:
+    ``station``, ``filter``), so that an ``[expect]`` key naming another is refused before
+    anything runs (:mod:`.expect`). The JSON is unchanged."""
+
+    domain: str
+
+
+StationKey = Annotated[str, KeyOf("station")]
+FilterKey = Annotated[str, KeyOf("filter")]
 
 
 def _plain(value: Any) -> Any:

@@ -12,7 +12,7 @@ from typing import Annotated
 
 from pydantic import Field
 
-from .base import NULL_WHEN_GIVEN, RunOutputs, SummaryModel
+from .base import NULL_WHEN_GIVEN, FilterKey, RunOutputs, StationKey, SummaryModel
 from .tracking import FilterFigures
 
 __all__ = [
@@ -138,7 +138,7 @@ class VisibilitySummary(SummaryModel):
     mask_deg: float = Field(description="default elevation mask, degrees")
     windows: list[VisibilityWindow] = Field(description="every window, in time order")
     stations_without_visibility: list[str]
-    by_station: dict[str, VisibilityWindow] = Field(
+    by_station: dict[StationKey, VisibilityWindow] = Field(
         description="each station's first window, by station id"
     )
 
@@ -174,7 +174,7 @@ class PointingSummary(SummaryModel):
     frequency_mhz: float = Field(description="downlink frequency, MHz")
     half_power_beamwidth_deg: float = Field(description="half-power beam width (70 λ/D), degrees")
     max_error: list[PointingMaxError]
-    max_error_deg: dict[str, dict[str, dict[str, float]]] = Field(
+    max_error_deg: dict[StationKey, dict[str, dict[str, float]]] = Field(
         description="max_error_deg by station, chain and model, degrees"
     )
 
@@ -372,7 +372,7 @@ class CoastSummary(SummaryModel):
     burn: BurnSummary | None = Field(
         default=None, description="the nominal PS4 burn (scenarios with a [burn] table)"
     )
-    filters: dict[str, dict[str, FilterFigures]] | None = Field(
+    filters: dict[StationKey, dict[FilterKey, FilterFigures]] | None = Field(
         default=None, description="radar filter figures by station and filter (with [tracking])"
     )
     primary_filter: Annotated[str | None, NULL_WHEN_GIVEN] = Field(
@@ -380,10 +380,10 @@ class CoastSummary(SummaryModel):
         description="the filter that points the antennas ([priority] radar_filter): present "
         "with [tracking], null without [priority]",
     )
-    pointing_selection: dict[str, dict[str, ChainPointing]] | None = Field(
+    pointing_selection: dict[StationKey, dict[str, ChainPointing]] | None = Field(
         default=None, description="antenna pointing by station and chain (with [tracking])"
     )
-    within_10m: dict[str, Within10m] | None = Field(
+    within_10m: dict[StationKey, Within10m] | None = Field(
         default=None, description="the 10 m position question per station (with [tracking])"
     )
     orbit_products: dict[str, str] | None = Field(
@@ -395,7 +395,7 @@ class CoastSummary(SummaryModel):
     outputs: RunOutputs | None = Field(default=None, description="where the run wrote its files")
     replay: ReplaySummary | None = Field(default=None, description="ops-replay replay only")
     tdm: TdmIntake | None = Field(default=None, description="ops-replay replay FILE.tdm only")
-    light_time: dict[str, LightTime] | None = Field(
+    light_time: dict[StationKey, LightTime] | None = Field(
         default=None,
         description="per radar station: the light time the measurement model leaves out and "
         "its effect on the radar figures",

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from .base import SummaryModel
+from .base import FilterKey, StationKey, SummaryModel
 from .tracking import FilterFigures
 
 __all__ = ["Consistency", "ConsistencySet", "MonteCarloFilterFigures", "MonteCarloSummary"]
@@ -46,6 +46,6 @@ class MonteCarloSummary(SummaryModel):
     seed: int = Field(description="the scenario's seed, from which the runs' seeds derive")
     runs: int = Field(description="number of runs")
     seeds: list[int] = Field(description="each run's seed (NumPy SeedSequence spawning)")
-    filters: dict[str, dict[str, MonteCarloFilterFigures]] = Field(
+    filters: dict[StationKey, dict[FilterKey, MonteCarloFilterFigures]] = Field(
         description="pooled filter figures by station and filter"
     )

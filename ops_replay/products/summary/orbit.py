@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from pydantic import Field
 
-from .base import RunOutputs, SummaryModel
+from .base import RunOutputs, StationKey, SummaryModel
 
 __all__ = ["OrbitSummary"]
 
@@ -80,7 +80,7 @@ class Reference(SummaryModel):
 
     source: str | None = Field(default=None, description="the reference's source, as stated")
     initial_position_difference_m: float
-    range_bias_difference_m: dict[str, float]
+    range_bias_difference_m: dict[StationKey, float]
 
 
 class TermRow(SummaryModel):
