@@ -773,8 +773,13 @@ class Scenario(ScenarioFile):
         return self
 
     def expect_names(self) -> dict[str, frozenset[str]]:
-        """Station ids, and the radar filters when there is a [tracking] table."""
-        names = {"station": frozenset(s.id for s in self.stations)}
+        """Station ids, the extrapolated chains and models, and the radar filters when there is
+        a [tracking] table."""
+        names = {
+            "station": frozenset(s.id for s in self.stations),
+            "chain": frozenset(self.extrapolation.chains),
+            "model": frozenset(self.extrapolation.models),
+        }
         if self.tracking is not None:
             names["filter"] = frozenset(self.tracking.filters)
         return names

@@ -120,6 +120,8 @@ def test_every_bad_key_is_reported_and_require_raises_a_scenario_error() -> None
 COAST_NAMES = {
     "station": frozenset({"SHIP_FIJI", "OP1", "OP2"}),
     "filter": frozenset({"ekf", "lkf_ca"}),
+    "chain": frozenset({"ins", "truth_start"}),
+    "model": frozenset({"two_body", "j2"}),
 }
 
 
@@ -131,6 +133,8 @@ COAST_NAMES = {
         ("filters.SHIP_FIJI.ekff.pos_rms_m", "filter", "ekff"),
         ("filters.OP1.lkf_polar.pos_rms_m", "filter", "lkf_polar"),  # a filter not configured
         ("within_10m.op1.los_rms_m.ekf", "station", "op1"),  # ids are case-sensitive
+        ("extrapolation_by_chain.gains.j2.max_err_m", "chain", "gains"),  # not extrapolated
+        ("pointing.max_error_deg.OP1.ins.J2", "model", "J2"),
     ],
 )
 def test_a_station_or_filter_the_scenario_lacks_is_named_before_the_run(key, domain, got) -> None:
@@ -146,8 +150,9 @@ def test_declared_names_pass_and_unmarked_dicts_still_take_any_name() -> None:
     keys = [
         "visibility.by_station.SHIP_FIJI.aos_s",
         "filters.OP1.ekf.rejected",
-        "pointing.max_error_deg.OP2.any_chain.any_model",  # chain, model: checked at run time
-        "extrapolation_by_chain.gains.j2.max_err_m",
+        "pointing.max_error_deg.OP2.truth_start.j2",
+        "extrapolation_by_chain.ins.two_body.max_err_m",
+        "pointing_selection.OP2.chain2.sources_s.radar:OP1:ekf",  # real-time chains: at run time
     ]
     assert check_expect_keys(CoastSummary, keys, "s.toml", names=COAST_NAMES) == []
     # a domain the scenario does not declare is not checked before the run

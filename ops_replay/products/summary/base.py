@@ -41,8 +41,10 @@ from pydantic import (
 
 __all__ = [
     "NULL_WHEN_GIVEN",
+    "ChainKey",
     "FilterKey",
     "KeyOf",
+    "ModelKey",
     "RunOutputs",
     "StationKey",
     "SummaryModel",
@@ -64,14 +66,16 @@ NULL_WHEN_GIVEN = _NullWhenGiven()
 @dataclass(frozen=True)
 class KeyOf:
     """Metadata of a dict's key type: its keys are names the scenario declares (``domain``:
-    ``station``, ``filter``), so that an ``[expect]`` key naming another is refused before
-    anything runs (:mod:`.expect`). The JSON is unchanged."""
+    ``station``, ``filter``, ``chain``, ``model``), so that an ``[expect]`` key naming another
+    is refused before anything runs (:mod:`.expect`). The JSON is unchanged."""
 
     domain: str
 
 
 StationKey = Annotated[str, KeyOf("station")]
 FilterKey = Annotated[str, KeyOf("filter")]
+ChainKey = Annotated[str, KeyOf("chain")]  # an extrapolated chain (TRAJEX's start)
+ModelKey = Annotated[str, KeyOf("model")]  # an extrapolation model
 
 
 def _plain(value: Any) -> Any:

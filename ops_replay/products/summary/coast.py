@@ -12,7 +12,15 @@ from typing import Annotated
 
 from pydantic import Field
 
-from .base import NULL_WHEN_GIVEN, FilterKey, RunOutputs, StationKey, SummaryModel
+from .base import (
+    NULL_WHEN_GIVEN,
+    ChainKey,
+    FilterKey,
+    ModelKey,
+    RunOutputs,
+    StationKey,
+    SummaryModel,
+)
 from .tracking import FilterFigures
 
 __all__ = [
@@ -174,7 +182,7 @@ class PointingSummary(SummaryModel):
     frequency_mhz: float = Field(description="downlink frequency, MHz")
     half_power_beamwidth_deg: float = Field(description="half-power beam width (70 λ/D), degrees")
     max_error: list[PointingMaxError]
-    max_error_deg: dict[StationKey, dict[str, dict[str, float]]] = Field(
+    max_error_deg: dict[StationKey, dict[ChainKey, dict[ModelKey, float]]] = Field(
         description="max_error_deg by station, chain and model, degrees"
     )
 
@@ -362,7 +370,7 @@ class CoastSummary(SummaryModel):
     coast: CoastSpan
     truth: TruthSummary
     extrapolation: list[ExtrapolationRow]
-    extrapolation_by_chain: dict[str, dict[str, ExtrapolationEnd]] = Field(
+    extrapolation_by_chain: dict[ChainKey, dict[ModelKey, ExtrapolationEnd]] = Field(
         description="the extrapolation rows' errors by chain and model"
     )
     visibility: VisibilitySummary

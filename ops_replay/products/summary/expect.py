@@ -4,10 +4,10 @@ A key is a dotted path into summary.json (``filters.SHIP_FIJI.ekf.pos_rms_m``). 
 the model's fields, each segment names a field, except under a ``dict[str, X]`` (station ids,
 filter, chain and model names), which takes one segment of any name; the path must end on a
 number (an ``int`` or ``float`` field, nullable or not). A dict whose key type is marked
-:class:`~.base.KeyOf` (``StationKey``, ``FilterKey``) takes only the names the scenario
-declares for that domain (``ScenarioFile.expect_names``: ``SHIP_FJI`` for ``SHIP_FIJI`` is
-refused here, not found after a whole run); other names (chains, models, sources) are checked
-when the run's summary is (``--check``).
+:class:`~.base.KeyOf` (``StationKey``, ``FilterKey``, ``ChainKey``, ``ModelKey``) takes only the
+names the scenario declares for that domain (``ScenarioFile.expect_names``: ``SHIP_FJI`` for
+``SHIP_FIJI`` is refused here, not found after a whole run); other names (real-time chains,
+pointing sources) are checked when the run's summary is (``--check``).
 
 The messages are those of the run-time check (:mod:`ops_replay.pipeline.expect`), so a typo
 reads the same whether ``validate`` or ``run --check`` finds it.
