@@ -26,8 +26,8 @@ parts of the same complex one).
 Far from the Earth the high degrees vanish as (R/r)ⁿ: :meth:`Field.degree_at` truncates the
 sum at the highest degree n whose bound a_n(r) = 2 (n + 1) (GM/r²) (R/r)ⁿ √(2n + 1) σ̄_n (σ̄_n the
 RMS of the degree's normalised C̄_nm, S̄_nm; the normalised Legendre functions are below
-√(2n + 1) · 2 in size) is at least :data:`NEGLIGIBLE_M_S2` — at the W3B orbit's apogee that is
-degree 6, at its perigee all twenty.
+√(2n + 1) · 2 in size) is at least :data:`NEGLIGIBLE_M_S2` — at the W3B orbit's apogee
+(42,200 km) that is degree 7, at its perigee all twenty.
 
 The C20 term is left out of :func:`acceleration_itrf` when ``with_c20`` is false: the orbit
 dynamics carry J2 in closed form about the true pole (:mod:`.orbit_dynamics`), so that the
