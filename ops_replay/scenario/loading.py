@@ -216,8 +216,13 @@ def read_scenario_table(path: str | Path) -> tuple[dict[str, Any], bytes]:
     return _resolve_extends(Path(path), data, raw)
 
 
-def load_scenario(path: str | Path) -> ScenarioFile:
-    """Read, parse and validate a scenario file; any problem is a one-line ScenarioError."""
+def load_scenario(path: str | Path, *, names_in: tuple[str, ...] = ()) -> ScenarioFile:
+    """Read, parse and validate a scenario file; any problem is a one-line ScenarioError.
+
+    ``names_in``: the bounds tables (``expect``, ``expect_montecarlo``) whose keys' station,
+    filter, chain and model names must also be the scenario's own — those ``validate`` or a
+    ``--check`` run will check. Not by default: a scenario that ``extends`` another with fewer
+    filters inherits bounds it cannot delete, which only matter when they are checked."""
     shown = str(path)
     data, raw = read_scenario_table(path)
     model = _study_model(data.get("study") if isinstance(data, dict) else None)
@@ -225,11 +230,11 @@ def load_scenario(path: str | Path) -> ScenarioFile:
         scenario = model.validate_file(data, Path(path), hashlib.sha256(raw).hexdigest())
     except ValidationError as err:
         raise ScenarioError(f"{shown}: {describe_errors(err, model)}") from None
-    _check_expect_keys(scenario, shown)
+    _check_expect_keys(scenario, shown, names_in)
     return scenario
 
 
-def _check_expect_keys(scenario: ScenarioFile, shown: str) -> None:
+def _check_expect_keys(scenario: ScenarioFile, shown: str, names_in: tuple[str, ...]) -> None:
     """Every ``[expect]`` / ``[expect_montecarlo]`` key names a number of the study's summary
     schema (its typed summary model), checked before anything runs: a typo is bad input, never
     a pass or a failure found after a whole run."""
@@ -239,4 +244,5 @@ def _check_expect_keys(scenario: ScenarioFile, shown: str) -> None:
     for table, part in study.expect_tables():
         bounds = getattr(scenario, table, None)
         if bounds:
-            require_expect_keys(study.load(part), bounds, shown, table, scenario.expect_names())
+            names = scenario.expect_names() if table in names_in else None
+            require_expect_keys(study.load(part), bounds, shown, table, names)

@@ -178,3 +178,26 @@ def test_validate_refuses_an_expect_key_with_a_station_typo(tmp_path, capsys) ->
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert "expect.visibility.by_station.SHIP_FJI.aos_s: expected a station of the scenario" in line
     assert "SHIP_FIJI" in line and str(sc) in line
+
+
+def test_names_are_checked_only_where_the_bounds_will_be(tmp_path, capsys) -> None:
+    """A scenario that ``extends`` the coast with only the EKF inherits bounds on the LKFs that
+    it cannot delete: a plain run loads it; ``validate`` and ``run --check`` (whose bounds they
+    are) refuse it in one line before running anything."""
+    from ops_replay.cli import main
+
+    child = tmp_path / "ekf_only.toml"
+    child.write_text(
+        f'extends = "{REPO / "scenarios" / "pslv_c25_coast.toml"}"\nname = "ekf_only"\n\n'
+        '[tracking]\nfilters = ["ekf"]\n',
+        encoding="utf-8",
+    )
+    assert load_scenario(child).tracking.filters == ["ekf"]
+    with pytest.raises(ScenarioError, match="expected a filter of the scenario, one of ekf"):
+        load_scenario(child, names_in=("expect",))
+    with pytest.raises(ScenarioError, match=r"expect_montecarlo\.filters\.SHIP_FIJI\.lkf_ca"):
+        load_scenario(child, names_in=("expect_montecarlo",))
+    assert main(["run", str(child), "--check", "--quiet", "--out", str(tmp_path / "o")]) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "expected a filter of the scenario, one of ekf (got 'lkf_ca')" in line
+    assert not (tmp_path / "o").exists()  # refused before the run wrote anything
