@@ -112,3 +112,18 @@ def test_field_beyond_its_model(short_arc, tmp_path, capsys, model, degree, expe
     assert main(["validate", str(sc)]) == 2
     line = _one_line(capsys)
     assert str(sc) in line and expected in line
+
+
+def test_replay_check_refuses_a_bound_on_a_station_it_lacks(short_arc, tmp_path, capsys):
+    """``replay FILE.tdm --check``: a bound naming a station the scenario lacks (Urala for
+    Uralla) is one line, exit 2, before the replay writes anything."""
+    tdm, _, toml, _ = short_arc
+    sc = tmp_path / "typo.toml"
+    bound = '"reference.range_bias_difference_m.Urala" = { max = 300.0 }'
+    sc.write_text(toml + f"\n[expect]\n{bound}\n", encoding="utf-8")
+    out = tmp_path / "out"
+    args = ["replay", str(tdm), "--scenario", str(sc), "--out", str(out), "--quiet", "--check"]
+    assert main(args) == 2
+    line = _one_line(capsys)
+    assert "expect.reference.range_bias_difference_m.Urala: expected a station of the " in line
+    assert "Uralla" in line and not out.exists()

@@ -531,7 +531,7 @@ def execute_tdm_replay(
 
     if scenario_path is None:
         raise ScenarioError(f"{tdm_path}: an orbit-tracking TDM replay needs --scenario FILE")
-    sc = load_scenario(scenario_path)
+    sc = load_scenario(scenario_path, names_in=("expect",) if check else ())
     tdm = read_tdm(tdm_path)
 
     def build(sc, progress=None):

@@ -46,10 +46,11 @@ def execute_capture(sc: Scenario, out_path: Path, quiet: bool = False) -> int:
     return 0
 
 
-def scenario_for(capture, scenario_path: Path | None) -> Scenario:
-    """The scenario to replay with: the one given, else the bundled one the capture names."""
+def scenario_for(capture, scenario_path: Path | None, names_in: tuple[str, ...] = ()) -> Scenario:
+    """The scenario to replay with: the one given, else the bundled one the capture names
+    (``names_in``: as :func:`~ops_replay.scenario.load_scenario`)."""
     if scenario_path is not None:
-        sc = load_scenario(scenario_path)
+        sc = load_scenario(scenario_path, names_in=names_in)
         if not study_of(sc).accepts("replay"):
             replayable = ", ".join(repr(name) for name in accepting("replay"))
             raise ScenarioError(
@@ -67,7 +68,7 @@ def scenario_for(capture, scenario_path: Path | None) -> Scenario:
             f"the capture names scenario {shown}, which is not a bundled scenario; "
             "pass --scenario FILE"
         )
-    return load_scenario(bundled[name])
+    return load_scenario(bundled[name], names_in=names_in)
 
 
 def _span(x) -> str:
@@ -218,9 +219,10 @@ def execute_replay(
             capture_path, scenario_path, out_dir, quiet=quiet, check=check
         )
     tdm_summary = None
+    names_in = ("expect",) if check else ()  # --check: its bounds' names before the replay
     if is_tdm(Path(capture_path)):
         sc, capture, tdm_summary = load_tdm_capture(
-            Path(capture_path), scenario_path, reference, nav
+            Path(capture_path), scenario_path, reference, nav, names_in
         )
     else:
         if nav:
@@ -228,7 +230,7 @@ def execute_replay(
                 f"{capture_path}: --nav is for a TDM replay: a capture carries its own telemetry"
             )
         capture = read_capture(Path(capture_path))
-        sc = scenario_for(capture, scenario_path)
+        sc = scenario_for(capture, scenario_path, names_in)
         if reference is not None:
             if capture.truth is not None:
                 raise ScenarioError(

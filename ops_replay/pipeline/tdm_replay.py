@@ -466,8 +466,10 @@ def load_tdm_capture(
     scenario_path: Path | None,
     reference: Path | None = None,
     nav: dict[str, Path] | None = None,
+    names_in: tuple[str, ...] = (),
 ) -> tuple[Scenario, Capture, dict]:
-    """``replay FILE.tdm``: the scenario, the capture made of the TDM, and its summary part."""
+    """``replay FILE.tdm``: the scenario, the capture made of the TDM, and its summary part
+    (``names_in``: as :func:`~ops_replay.scenario.load_scenario`)."""
     from ..ccsds.tdm import read_tdm
     from ..scenario import load_scenario
     from ..studies import accepting
@@ -478,7 +480,7 @@ def load_tdm_capture(
             f"{tdm_path}: a TDM names no scenario: pass --scenario FILE (its stations, "
             "filters and [tdm] settings)"
         )
-    sc = load_scenario(scenario_path)
+    sc = load_scenario(scenario_path, names_in=names_in)
     if not study_of(sc).accepts("replay"):
         replayable = ", ".join(repr(name) for name in accepting("replay"))
         raise ScenarioError(
