@@ -106,11 +106,7 @@ def _load(args: argparse.Namespace, command: str):
     from ops_replay import studies
     from ops_replay.scenario import DEFAULT_SCENARIO_PATH, load_scenario
 
-    checked = "expect_montecarlo" if command == "montecarlo" else "expect"
-    scenario = load_scenario(
-        args.scenario if args.scenario is not None else DEFAULT_SCENARIO_PATH,
-        names_in=(checked,) if getattr(args, "check", False) else (),
-    )
+    scenario = load_scenario(args.scenario if args.scenario is not None else DEFAULT_SCENARIO_PATH)
     if args.seed is not None:
         scenario = scenario.with_seed(args.seed)
     if not studies.STUDIES[scenario.study].accepts(command):
@@ -345,9 +341,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from ops_replay.scenario import load_scenario
+    from ops_replay.scenario import load_scenario, require_bound_names
 
-    scenario = load_scenario(args.scenario, names_in=("expect", "expect_montecarlo"))
+    scenario = load_scenario(args.scenario)
+    require_bound_names(scenario)
     stations = getattr(scenario, "stations", None)
     extra = f", {len(stations)} stations" if stations is not None else ""
     print(

@@ -210,7 +210,7 @@ def test_keyboard_interrupt(
 ) -> None:
     import ops_replay.scenario
 
-    def interrupted(path: object, **_: object) -> None:
+    def interrupted(path: object) -> None:
         raise KeyboardInterrupt
 
     monkeypatch.setattr(ops_replay.scenario, "load_scenario", interrupted)

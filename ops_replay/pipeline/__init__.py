@@ -19,6 +19,7 @@ from .. import studies
 from ..errors import OutputError, ScenarioError, UserError
 from ..products import RunInfo
 from ..products.summary import RunOutputs, non_finite_keys
+from ..scenario import require_bound_names
 
 DEFAULT_PORT = 9876
 
@@ -67,6 +68,8 @@ def execute(
     repay a local cluster's start-up (≈ 2 s) on a small machine. The other studies run here
     (with their own fork pool) and refuse those options."""
     study = study_of(sc)
+    if check:
+        require_bound_names(sc, ("expect",))
     if not study.engine and (workers is not None or scheduler is not None):
         flag = "--workers" if workers is not None else "--scheduler"
         raise UserError(

@@ -35,7 +35,7 @@ from ..core.navigation import chain_generator, perturbed_state
 from ..errors import OutputError, ScenarioError
 from ..products.montecarlo import ConsistencySeries, FilterConsistency, MonteCarloProducts
 from ..products.summary import MonteCarloSummary, non_finite_keys
-from ..scenario import Scenario
+from ..scenario import Scenario, require_bound_names
 from . import check_expectations, run_info
 from . import flight as flight_geometry
 from .flight import force_model
@@ -614,6 +614,8 @@ def execute(
         raise ScenarioError(f"--runs: expected 1 to {MAX_RUNS:,} runs (got {runs:,})")
     if sc.tracking is None:
         raise OutputError(f"{sc.path}: montecarlo needs a [tracking] table")
+    if check:
+        require_bound_names(sc, ("expect_montecarlo",))
     out_dir = Path(out_dir)
     rrd_path = out_dir / f"{sc.name}_montecarlo.rrd"
     check_output_path(rrd_path)  # a symlink there: one line, exit 2, before any work

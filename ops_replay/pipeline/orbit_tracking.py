@@ -527,11 +527,13 @@ def execute_tdm_replay(
 ) -> int:
     """``replay FILE.tdm --scenario S`` for an orbit_tracking scenario; the exit code."""
     from ..ccsds.tdm import read_tdm
-    from ..scenario import load_scenario
+    from ..scenario import load_scenario, require_bound_names
 
     if scenario_path is None:
         raise ScenarioError(f"{tdm_path}: an orbit-tracking TDM replay needs --scenario FILE")
-    sc = load_scenario(scenario_path, names_in=("expect",) if check else ())
+    sc = load_scenario(scenario_path)
+    if check:
+        require_bound_names(sc, ("expect",))
     tdm = read_tdm(tdm_path)
 
     def build(sc, progress=None):

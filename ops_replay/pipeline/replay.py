@@ -15,7 +15,7 @@ from .. import studies
 from ..errors import OutputError, ScenarioError
 from ..products import Event
 from ..products.summary.coast import Damage, LostMessages, ReplaySummary, TdmIntake
-from ..scenario import DEFAULT_SCENARIO_PATH, Scenario, load_scenario
+from ..scenario import DEFAULT_SCENARIO_PATH, Scenario, load_scenario, require_bound_names
 from ..studies import accepting
 from . import check_expectations, coast, run_study, study_of
 
@@ -46,11 +46,10 @@ def execute_capture(sc: Scenario, out_path: Path, quiet: bool = False) -> int:
     return 0
 
 
-def scenario_for(capture, scenario_path: Path | None, names_in: tuple[str, ...] = ()) -> Scenario:
-    """The scenario to replay with: the one given, else the bundled one the capture names
-    (``names_in``: as :func:`~ops_replay.scenario.load_scenario`)."""
+def scenario_for(capture, scenario_path: Path | None) -> Scenario:
+    """The scenario to replay with: the one given, else the bundled one the capture names."""
     if scenario_path is not None:
-        sc = load_scenario(scenario_path, names_in=names_in)
+        sc = load_scenario(scenario_path)
         if not study_of(sc).accepts("replay"):
             replayable = ", ".join(repr(name) for name in accepting("replay"))
             raise ScenarioError(
@@ -68,7 +67,7 @@ def scenario_for(capture, scenario_path: Path | None, names_in: tuple[str, ...] 
             f"the capture names scenario {shown}, which is not a bundled scenario; "
             "pass --scenario FILE"
         )
-    return load_scenario(bundled[name], names_in=names_in)
+    return load_scenario(bundled[name])
 
 
 def _span(x) -> str:
@@ -219,10 +218,9 @@ def execute_replay(
             capture_path, scenario_path, out_dir, quiet=quiet, check=check
         )
     tdm_summary = None
-    names_in = ("expect",) if check else ()  # --check: its bounds' names before the replay
     if is_tdm(Path(capture_path)):
         sc, capture, tdm_summary = load_tdm_capture(
-            Path(capture_path), scenario_path, reference, nav, names_in
+            Path(capture_path), scenario_path, reference, nav
         )
     else:
         if nav:
@@ -230,7 +228,7 @@ def execute_replay(
                 f"{capture_path}: --nav is for a TDM replay: a capture carries its own telemetry"
             )
         capture = read_capture(Path(capture_path))
-        sc = scenario_for(capture, scenario_path, names_in)
+        sc = scenario_for(capture, scenario_path)
         if reference is not None:
             if capture.truth is not None:
                 raise ScenarioError(
@@ -238,6 +236,8 @@ def execute_replay(
                     "has the simulation's own)"
                 )
             capture = dataclasses.replace(capture, truth=reference_truth(sc, reference))
+    if check:  # its bounds' names before the replay
+        require_bound_names(sc, ("expect",))
     if sc.seed != capture.meta.seed:
         sc = sc.with_seed(capture.meta.seed)  # labels only: nothing is drawn in a replay
     notes = []

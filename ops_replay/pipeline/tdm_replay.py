@@ -466,10 +466,8 @@ def load_tdm_capture(
     scenario_path: Path | None,
     reference: Path | None = None,
     nav: dict[str, Path] | None = None,
-    names_in: tuple[str, ...] = (),
 ) -> tuple[Scenario, Capture, dict]:
-    """``replay FILE.tdm``: the scenario, the capture made of the TDM, and its summary part
-    (``names_in``: as :func:`~ops_replay.scenario.load_scenario`)."""
+    """``replay FILE.tdm``: the scenario, the capture made of the TDM, and its summary part."""
     from ..ccsds.tdm import read_tdm
     from ..scenario import load_scenario
     from ..studies import accepting
@@ -480,7 +478,7 @@ def load_tdm_capture(
             f"{tdm_path}: a TDM names no scenario: pass --scenario FILE (its stations, "
             "filters and [tdm] settings)"
         )
-    sc = load_scenario(scenario_path, names_in=names_in)
+    sc = load_scenario(scenario_path)
     if not study_of(sc).accepts("replay"):
         replayable = ", ".join(repr(name) for name in accepting("replay"))
         raise ScenarioError(

@@ -23,7 +23,14 @@ This module is the public surface the rest of the package uses.
 from __future__ import annotations
 
 from .fields import ScenarioFile
-from .loading import DEFAULT_SCENARIO_PATH, load_scenario
+from .loading import DEFAULT_SCENARIO_PATH, load_scenario, require_bound_names
 from .pslv_coast import TRUTH_START, Scenario
 
-__all__ = ["DEFAULT_SCENARIO_PATH", "TRUTH_START", "Scenario", "ScenarioFile", "load_scenario"]
+__all__ = [
+    "DEFAULT_SCENARIO_PATH",
+    "TRUTH_START",
+    "Scenario",
+    "ScenarioFile",
+    "load_scenario",
+    "require_bound_names",
+]

@@ -216,13 +216,8 @@ def read_scenario_table(path: str | Path) -> tuple[dict[str, Any], bytes]:
     return _resolve_extends(Path(path), data, raw)
 
 
-def load_scenario(path: str | Path, *, names_in: tuple[str, ...] = ()) -> ScenarioFile:
-    """Read, parse and validate a scenario file; any problem is a one-line ScenarioError.
-
-    ``names_in``: the bounds tables (``expect``, ``expect_montecarlo``) whose keys' station,
-    filter, chain and model names must also be the scenario's own — those ``validate`` or a
-    ``--check`` run will check. Not by default: a scenario that ``extends`` another with fewer
-    filters inherits bounds it cannot delete, which only matter when they are checked."""
+def load_scenario(path: str | Path) -> ScenarioFile:
+    """Read, parse and validate a scenario file; any problem is a one-line ScenarioError."""
     shown = str(path)
     data, raw = read_scenario_table(path)
     model = _study_model(data.get("study") if isinstance(data, dict) else None)
@@ -230,19 +225,33 @@ def load_scenario(path: str | Path, *, names_in: tuple[str, ...] = ()) -> Scenar
         scenario = model.validate_file(data, Path(path), hashlib.sha256(raw).hexdigest())
     except ValidationError as err:
         raise ScenarioError(f"{shown}: {describe_errors(err, model)}") from None
-    _check_expect_keys(scenario, shown, names_in)
+    _check_expect_keys(scenario, shown)
     return scenario
 
 
-def _check_expect_keys(scenario: ScenarioFile, shown: str, names_in: tuple[str, ...]) -> None:
+def _check_expect_keys(
+    scenario: ScenarioFile, shown: str, tables: tuple[str, ...] | None = None
+) -> None:
     """Every ``[expect]`` / ``[expect_montecarlo]`` key names a number of the study's summary
     schema (its typed summary model), checked before anything runs: a typo is bad input, never
-    a pass or a failure found after a whole run."""
+    a pass or a failure found after a whole run. With ``tables``, only those tables, and their
+    keys' station, filter, chain and model names against the scenario's own."""
     from ..products.summary import require_expect_keys
 
     study = studies.STUDIES[scenario.study]
+    names = scenario.expect_names() if tables is not None else None
     for table, part in study.expect_tables():
         bounds = getattr(scenario, table, None)
-        if bounds:
-            names = scenario.expect_names() if table in names_in else None
+        if bounds and (tables is None or table in tables):
             require_expect_keys(study.load(part), bounds, shown, table, names)
+
+
+def require_bound_names(
+    scenario: ScenarioFile, tables: tuple[str, ...] = ("expect", "expect_montecarlo")
+) -> None:
+    """The station, filter, chain and model names of ``tables``' keys are the scenario's own,
+    or one :class:`ScenarioError` naming each that is not — for ``validate`` and, before the
+    work, for a ``--check`` run of the table it will check. Not at load: a scenario that
+    ``extends`` another with fewer filters inherits bounds it cannot delete, which only matter
+    when they are checked."""
+    _check_expect_keys(scenario, str(scenario.path), tables)

@@ -16,7 +16,7 @@ from ops_replay.products.summary import (
     check_expect_keys,
     require_expect_keys,
 )
-from ops_replay.scenario import load_scenario
+from ops_replay.scenario import load_scenario, require_bound_names
 
 REPO = Path(__file__).resolve().parents[2]
 BUNDLED = sorted([*REPO.glob("scenarios/*.toml"), *REPO.glob("scenarios/training/*.toml")])
@@ -193,11 +193,26 @@ def test_names_are_checked_only_where_the_bounds_will_be(tmp_path, capsys) -> No
         encoding="utf-8",
     )
     assert load_scenario(child).tracking.filters == ["ekf"]
+    sc = load_scenario(child)
     with pytest.raises(ScenarioError, match="expected a filter of the scenario, one of ekf"):
-        load_scenario(child, names_in=("expect",))
+        require_bound_names(sc, ("expect",))
     with pytest.raises(ScenarioError, match=r"expect_montecarlo\.filters\.SHIP_FIJI\.lkf_ca"):
-        load_scenario(child, names_in=("expect_montecarlo",))
+        require_bound_names(sc, ("expect_montecarlo",))
     assert main(["run", str(child), "--check", "--quiet", "--out", str(tmp_path / "o")]) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
     assert "expected a filter of the scenario, one of ekf (got 'lkf_ca')" in line
     assert not (tmp_path / "o").exists()  # refused before the run wrote anything
+    mc = [
+        "montecarlo",
+        str(child),
+        "--runs",
+        "2",
+        "--check",
+        "--quiet",
+        "--out",
+        str(tmp_path / "m"),
+    ]
+    assert main(mc) == 2
+    (line,) = capsys.readouterr().err.strip().splitlines()
+    assert "expect_montecarlo.filters.SHIP_FIJI.lkf_ca" in line and "one of ekf" in line
+    assert not (tmp_path / "m").exists()
